@@ -1,0 +1,48 @@
+//! The canonical cases (CASES.md), shipped inside the binary from `cases/*.toml`, and the lookup
+//! that turns a command-line name into a validated scene.
+
+use crate::error::{Error, Result};
+use crate::scene::{self, Setup};
+use std::path::{Path, PathBuf};
+
+pub struct Case {
+    pub name: &'static str,
+    pub file: &'static str,
+    pub text: &'static str,
+}
+
+pub const CANONICAL: &[Case] = &[
+    Case {
+        name: "stack9",
+        file: "cases/stack9.toml",
+        text: include_str!("../cases/stack9.toml"),
+    },
+    Case {
+        name: "drop-elastic",
+        file: "cases/drop-elastic.toml",
+        text: include_str!("../cases/drop-elastic.toml"),
+    },
+    Case {
+        name: "drop-damped",
+        file: "cases/drop-damped.toml",
+        text: include_str!("../cases/drop-damped.toml"),
+    },
+];
+
+pub fn find(name: &str) -> Option<&'static Case> {
+    CANONICAL.iter().find(|c| c.name == name)
+}
+
+/// A canonical case by name, or any path to a `.toml` scene.
+pub fn load(name_or_path: &str) -> Result<Setup> {
+    if let Some(c) = find(name_or_path) {
+        return Ok(scene::parse(c.text, Path::new(c.file))?);
+    }
+    let path = PathBuf::from(name_or_path);
+    if path.extension().is_some_and(|e| e == "toml") || path.exists() {
+        return Ok(scene::load(&path)?);
+    }
+    Err(Error::UnknownCase {
+        name: name_or_path.to_string(),
+    })
+}

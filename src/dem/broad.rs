@@ -1,0 +1,148 @@
+//! Broad phase: a uniform cell list rebuilt every step (counting sort, linear in N).
+//!
+//! Cells are at least one largest diameter wide, so touching spheres are always in the same or
+//! adjacent cells. The pair list comes out sorted by (i, j) and is independent of the number of
+//! threads: work is split into fixed-size chunks whose results are concatenated in order.
+
+use nalgebra::Vector3;
+use rayon::prelude::*;
+
+/// Spheres per parallel work item; fixed so that the split never depends on the pool size.
+const CHUNK: usize = 512;
+
+pub struct CellGrid {
+    origin: Vector3<f64>,
+    inv_cell: f64,
+    dims: [usize; 3],
+    /// `start[c]..start[c+1]` indexes `members` for cell c.
+    start: Vec<u32>,
+    members: Vec<u32>,
+}
+
+impl CellGrid {
+    pub fn build(pos: &[Vector3<f64>], radius: &[f64]) -> CellGrid {
+        let n = pos.len();
+        let r_max = radius.iter().cloned().fold(0.0, f64::max);
+        let mut lo = Vector3::repeat(f64::INFINITY);
+        let mut hi = Vector3::repeat(f64::NEG_INFINITY);
+        for p in pos {
+            lo = lo.inf(p);
+            hi = hi.sup(p);
+        }
+        if n == 0 {
+            lo = Vector3::zeros();
+            hi = Vector3::zeros();
+        }
+        let extent = hi - lo;
+        // At least one diameter; grow the cells when the cloud is sparse so that the grid holds
+        // O(N) cells however far a sphere has flown.
+        let mut cell = (2.0 * r_max).max(1e-12);
+        let max_cells = 8 * n + 64;
+        let dims_for = |cell: f64| -> [usize; 3] {
+            [0, 1, 2].map(|k| ((extent[k] / cell).floor() as usize).saturating_add(1))
+        };
+        let mut dims = dims_for(cell);
+        while dims
+            .iter()
+            .try_fold(1usize, |acc, d| acc.checked_mul(*d))
+            .is_none_or(|c| c > max_cells)
+        {
+            cell *= 1.5;
+            dims = dims_for(cell);
+        }
+        let inv_cell = 1.0 / cell;
+        let ncell = dims[0] * dims[1] * dims[2];
+        let cell_of = |p: &Vector3<f64>| -> usize {
+            let c = [0, 1, 2]
+                .map(|k| (((p[k] - lo[k]) * inv_cell).floor().max(0.0) as usize).min(dims[k] - 1));
+            (c[2] * dims[1] + c[1]) * dims[0] + c[0]
+        };
+        let cells: Vec<u32> = pos.iter().map(|p| cell_of(p) as u32).collect();
+        let mut start = vec![0u32; ncell + 1];
+        for &c in &cells {
+            start[c as usize + 1] += 1;
+        }
+        for c in 0..ncell {
+            start[c + 1] += start[c];
+        }
+        let mut fill = start.clone();
+        let mut members = vec![0u32; n];
+        for (i, &c) in cells.iter().enumerate() {
+            members[fill[c as usize] as usize] = i as u32;
+            fill[c as usize] += 1;
+        }
+        CellGrid {
+            origin: lo,
+            inv_cell,
+            dims,
+            start,
+            members,
+        }
+    }
+
+    fn coords(&self, p: &Vector3<f64>) -> [usize; 3] {
+        [0, 1, 2].map(|k| {
+            (((p[k] - self.origin[k]) * self.inv_cell).floor().max(0.0) as usize)
+                .min(self.dims[k] - 1)
+        })
+    }
+
+    /// Calls `f(j)` for every sphere j in the 27 cells around p.
+    fn for_neighbours(&self, p: &Vector3<f64>, mut f: impl FnMut(usize)) {
+        let c = self.coords(p);
+        let range = |k: usize| c[k].saturating_sub(1)..=(c[k] + 1).min(self.dims[k] - 1);
+        for z in range(2) {
+            for y in range(1) {
+                let row = (z * self.dims[1] + y) * self.dims[0];
+                for x in range(0) {
+                    let cell = row + x;
+                    let (s, e) = (self.start[cell], self.start[cell + 1]);
+                    for &j in &self.members[s as usize..e as usize] {
+                        f(j as usize);
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// All pairs (i < j) with a strictly positive overlap, sorted by (i, j).
+pub fn touching_pairs(pos: &[Vector3<f64>], radius: &[f64], out: &mut Vec<(u32, u32)>) {
+    let grid = CellGrid::build(pos, radius);
+    let chunks: Vec<Vec<(u32, u32)>> = (0..pos.len().div_ceil(CHUNK))
+        .into_par_iter()
+        .map(|c| {
+            let mut local = Vec::new();
+            let mut row = Vec::new();
+            for i in c * CHUNK..((c + 1) * CHUNK).min(pos.len()) {
+                row.clear();
+                let pi = pos[i];
+                let ri = radius[i];
+                grid.for_neighbours(&pi, |j| {
+                    if j > i {
+                        let r = ri + radius[j];
+                        if (pos[j] - pi).norm_squared() < r * r {
+                            row.push(j as u32);
+                        }
+                    }
+                });
+                row.sort_unstable();
+                local.extend(row.iter().map(|&j| (i as u32, j)));
+            }
+            local
+        })
+        .collect();
+    out.clear();
+    for c in chunks {
+        out.extend_from_slice(&c);
+    }
+}
+
+/// Overlapping pairs as indices, for scene validation.
+pub fn overlapping_pairs(pos: &[Vector3<f64>], radius: &[f64]) -> Vec<(usize, usize)> {
+    let mut out = Vec::new();
+    touching_pairs(pos, radius, &mut out);
+    out.into_iter()
+        .map(|(i, j)| (i as usize, j as usize))
+        .collect()
+}

@@ -1,0 +1,231 @@
+//! Contact laws: one readable sequence per contact, geometry → normal → damping → clamp →
+//! tangential → rolling, each slot taking explicit values from the one before.
+
+use super::energy::ContactEnergy;
+use super::model::PairParams;
+use crate::scene::HistoryUpdate;
+use nalgebra::Vector3;
+
+type V3 = Vector3<f64>;
+
+/// Where and how deep two bodies touch. `n` points from a to b; the contact point lies at
+/// `x_a + arm_a·n` and `x_b − arm_b·n`.
+#[derive(Debug, Clone, Copy)]
+pub struct Geometry {
+    pub n: V3,
+    pub delta: f64,
+    pub arm_a: f64,
+    pub arm_b: f64,
+}
+
+/// Velocities at the contact: `v_rel` is the contact-point velocity of b relative to a.
+#[derive(Debug, Clone, Copy)]
+pub struct Kinematics {
+    pub v_rel: V3,
+    pub w_a: V3,
+    pub w_b: V3,
+}
+
+/// A spring with a slider: its elongation, and the values of the previous step that the
+/// trapezoidal work needs.
+#[derive(Debug, Default, Clone, Copy, PartialEq)]
+pub struct SpringHistory {
+    /// Elongation (m for the tangential spring, rad for the rolling one); force = −k·s.
+    pub s: V3,
+    /// Force (torque) the slot applied at the previous step.
+    pub f_prev: V3,
+    /// Its dashpot part.
+    pub dash_prev: V3,
+    /// Elastic energy at the previous step.
+    pub e_prev: f64,
+    /// Contact normal at the previous step (for the `rotate` convention).
+    pub n_prev: V3,
+}
+
+/// Typed per-contact history: a slot that is absent has none.
+#[derive(Debug, Default, Clone, Copy, PartialEq)]
+pub struct History {
+    /// Dissipative part of the normal force at the previous step (total minus elastic).
+    pub normal_diss_prev: f64,
+    pub tangential: Option<SpringHistory>,
+    pub rolling: Option<SpringHistory>,
+}
+
+impl History {
+    pub fn new(p: &PairParams, n: V3) -> History {
+        let fresh = SpringHistory {
+            n_prev: n,
+            ..Default::default()
+        };
+        History {
+            normal_diss_prev: 0.0,
+            tangential: p.tangential.map(|_| fresh),
+            rolling: p.rolling.map(|_| fresh),
+        }
+    }
+}
+
+/// What a contact does to its two bodies this step.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct Response {
+    /// Force on b (a receives its opposite).
+    pub force_b: V3,
+    pub torque_a: V3,
+    pub torque_b: V3,
+    /// Normal force magnitude (≥ 0 when clamped).
+    pub fn_: f64,
+    pub energy: ContactEnergy,
+}
+
+/// Per-step switches of the law.
+#[derive(Debug, Clone, Copy)]
+pub struct StepContext {
+    pub dt: f64,
+    /// Time over which dissipation is integrated: dt, or 0 at the set-up evaluation (no motion
+    /// has happened yet).
+    pub work_dt: f64,
+    /// False at the set-up evaluation under the LIGGGHTS convention.
+    pub update_history: bool,
+    pub history: HistoryUpdate,
+}
+
+/// Carries a history vector into the current tangent plane.
+fn follow_normal(h: &mut SpringHistory, n: V3, k: &Kinematics, ctx: &StepContext) {
+    match ctx.history {
+        HistoryUpdate::Project => h.s -= n * h.s.dot(&n),
+        HistoryUpdate::Rotate => {
+            // First-order rotation taking the old normal onto the new one, then the twist by
+            // the mean spin about the normal.
+            let tilt = h.n_prev.cross(&n);
+            h.s -= h.s.cross(&tilt);
+            let twist = n * (0.5 * (k.w_a + k.w_b).dot(&n) * ctx.dt);
+            h.s -= h.s.cross(&twist);
+        }
+    }
+    h.n_prev = n;
+}
+
+/// Trapezoidal dissipation of a spring–slider slot: what its work did not put into the spring.
+fn spring_dissipation(h: &SpringHistory, f_new: V3, e_new: f64, rate: V3, work_dt: f64) -> f64 {
+    -0.5 * (h.f_prev + f_new).dot(&rate) * work_dt - (e_new - h.e_prev)
+}
+
+pub fn evaluate(
+    g: &Geometry,
+    k: &Kinematics,
+    p: &PairParams,
+    h: &mut History,
+    ctx: &StepContext,
+) -> Response {
+    let n = g.n;
+    let mut energy = ContactEnergy::default();
+
+    // Normal spring.
+    let f_el = p.kn * g.delta;
+    energy.el_normal = 0.5 * p.kn * g.delta * g.delta;
+
+    // Damping, then the no-tension clamp; the dashpot is credited with whatever the total
+    // differs from the spring, so a clamped dashpot dissipates exactly the spring force it eats.
+    let delta_dot = -k.v_rel.dot(&n);
+    let mut fn_ = f_el;
+    if let Some(cn) = p.cn {
+        fn_ += cn * delta_dot;
+    }
+    // Without a dashpot f_el > 0 whenever the contact exists, so only damped contacts clamp.
+    if p.no_tension && fn_ < 0.0 {
+        fn_ = 0.0;
+    }
+    if p.cn.is_some() {
+        let diss = fn_ - f_el;
+        energy.diss_normal = 0.5 * (h.normal_diss_prev + diss) * delta_dot * ctx.work_dt;
+        h.normal_diss_prev = diss;
+    }
+
+    let mut force_b = n * fn_;
+    let mut torque_a = V3::zeros();
+    let mut torque_b = V3::zeros();
+
+    // Tangential spring, dashpot and Coulomb slider.
+    if let (Some(t), Some(th)) = (p.tangential, h.tangential.as_mut()) {
+        follow_normal(th, n, k, ctx);
+        let vt = k.v_rel - n * k.v_rel.dot(&n);
+        if ctx.update_history {
+            th.s += vt * ctx.dt;
+        }
+        let mut dash = -t.cs * vt;
+        let mut ft = -t.ks * th.s + dash;
+        let cap = t.mu * fn_;
+        let norm = ft.norm();
+        if norm > cap {
+            // Sliding: the force sits on the cone, the spring holds all of it, the dashpot idles.
+            ft = if norm > 0.0 { ft * (cap / norm) } else { ft };
+            th.s = -ft / t.ks;
+            dash = V3::zeros();
+        }
+        let e_new = 0.5 * t.ks * th.s.norm_squared();
+        let total = spring_dissipation(th, ft, e_new, vt, ctx.work_dt);
+        let by_dashpot = -0.5 * (th.dash_prev + dash).dot(&vt) * ctx.work_dt;
+        energy.el_tangential = e_new;
+        energy.diss_tangential_dashpot = by_dashpot;
+        energy.diss_tangential_slip = total - by_dashpot;
+        th.f_prev = ft;
+        th.dash_prev = dash;
+        th.e_prev = e_new;
+        force_b += ft;
+        torque_b += (-g.arm_b * n).cross(&ft);
+        torque_a += (g.arm_a * n).cross(&(-ft));
+    }
+
+    // Rolling spring and slider (Iwashita–Oda), acting on the relative rolling of a on b.
+    if let (Some(r), Some(rh)) = (p.rolling, h.rolling.as_mut()) {
+        follow_normal(rh, n, k, ctx);
+        let wr = k.w_a - k.w_b;
+        let wr = wr - n * wr.dot(&n);
+        if ctx.update_history {
+            rh.s += wr * ctx.dt;
+        }
+        let mut m = -r.kr * rh.s;
+        let cap = r.cap_arm * fn_;
+        let norm = m.norm();
+        if norm > cap {
+            m = if norm > 0.0 { m * (cap / norm) } else { m };
+            rh.s = -m / r.kr;
+        }
+        let e_new = 0.5 * r.kr * rh.s.norm_squared();
+        energy.el_rolling = e_new;
+        energy.diss_rolling = spring_dissipation(rh, m, e_new, wr, ctx.work_dt);
+        rh.f_prev = m;
+        rh.e_prev = e_new;
+        torque_a += m;
+        torque_b -= m;
+    }
+
+    Response {
+        force_b,
+        torque_a,
+        torque_b,
+        fn_,
+        energy,
+    }
+}
+
+/// The last half of the trapezoid for a contact that has just ended, and the spring energy that
+/// vanished with it; `k` are the kinematics at the step where the bodies separated.
+pub fn close(g: &Geometry, k: &Kinematics, h: &History, ctx: &StepContext) -> ContactEnergy {
+    let mut e = ContactEnergy::default();
+    let delta_dot = -k.v_rel.dot(&g.n);
+    e.diss_normal = 0.5 * h.normal_diss_prev * delta_dot * ctx.work_dt;
+    if let Some(th) = &h.tangential {
+        let vt = k.v_rel - g.n * k.v_rel.dot(&g.n);
+        let total = spring_dissipation(th, V3::zeros(), 0.0, vt, ctx.work_dt);
+        let by_dashpot = -0.5 * th.dash_prev.dot(&vt) * ctx.work_dt;
+        e.diss_tangential_dashpot = by_dashpot;
+        e.diss_tangential_slip = total - by_dashpot;
+    }
+    if let Some(rh) = &h.rolling {
+        let wr = k.w_a - k.w_b;
+        let wr = wr - g.n * wr.dot(&g.n);
+        e.diss_rolling = spring_dissipation(rh, V3::zeros(), 0.0, wr, ctx.work_dt);
+    }
+    e
+}

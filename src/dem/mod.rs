@@ -1,0 +1,13 @@
+//! The Rust DEM engine: spheres and fixed planes, linear contacts in slots, velocity Verlet.
+//!
+//! One step, in [`World::step`]: half kick and drift → broad phase → narrow phase and history
+//! merge → contact laws (parallel) → deterministic force scatter → half kick → energies.
+
+pub mod broad;
+pub mod energy;
+pub mod law;
+pub mod model;
+mod world;
+
+pub use energy::Energy;
+pub use world::{StageTimers, World};

@@ -1,0 +1,96 @@
+//! Contact model slots, resolved from the scene: normal, damping, tangential, rolling.
+//!
+//! A rule is a struct of slots; a slot that is `None` carries no parameters, allocates no history
+//! and is skipped by [`super::law`]. The exhaustive `match` in the law is the registry.
+
+/// Normal damping as the scene gives it; turned into an absolute c_n when a contact starts,
+/// because the ratio form needs the masses of the pair.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Damping {
+    None,
+    Ratio { zeta: f64 },
+    Absolute { cn: f64 },
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tangential {
+    pub ks: f64,
+    pub cs: f64,
+    pub mu: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rolling {
+    /// `None`: k_s·R*² of the pair, fixed when the contact starts.
+    pub kr: Option<f64>,
+    pub mu_r: f64,
+}
+
+/// One `[[contacts]]` rule after validation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactRule {
+    pub kn: f64,
+    pub damping: Damping,
+    pub tangential: Option<Tangential>,
+    pub rolling: Option<Rolling>,
+    pub no_tension: bool,
+}
+
+/// Per-pair parameters, mixed once when a contact starts (rapier's "per-pair parameters").
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PairParams {
+    pub kn: f64,
+    /// Absolute normal damping coefficient, N·s/m; `None` when the rule has no damping slot.
+    pub cn: Option<f64>,
+    pub no_tension: bool,
+    pub tangential: Option<Tangential>,
+    pub rolling: Option<RollingParams>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RollingParams {
+    pub kr: f64,
+    /// μ_r·R*: the torque cap is this times f_n.
+    pub cap_arm: f64,
+}
+
+impl ContactRule {
+    /// Mixes the rule for a pair of reduced mass `m_eff` and rolling radius `r_eff`.
+    pub fn mix(&self, m_eff: f64, r_eff: f64) -> PairParams {
+        let cn = match self.damping {
+            Damping::None => None,
+            Damping::Ratio { zeta } => Some(2.0 * zeta * (m_eff * self.kn).sqrt()),
+            Damping::Absolute { cn } => Some(cn),
+        };
+        let rolling = self.rolling.map(|r| RollingParams {
+            kr: r.kr.unwrap_or_else(|| {
+                // Validation guarantees a tangential slot when k_r is derived from k_s.
+                self.tangential.map(|t| t.ks).unwrap_or(0.0) * r_eff * r_eff
+            }),
+            cap_arm: r.mu_r * r_eff,
+        });
+        PairParams {
+            kn: self.kn,
+            cn,
+            no_tension: self.no_tension,
+            tangential: self.tangential,
+            rolling,
+        }
+    }
+}
+
+/// Reduced mass of a pair; a fixed plane has infinite mass, so m* = m.
+pub fn reduced_mass(ma: f64, mb: Option<f64>) -> f64 {
+    match mb {
+        Some(mb) => ma * mb / (ma + mb),
+        None => ma,
+    }
+}
+
+/// Rolling radius R* of a pair; r for a plane.
+pub fn rolling_radius(ra: f64, rb: Option<f64>) -> f64 {
+    match rb {
+        Some(rb) => ra * rb / (ra + rb),
+        None => ra,
+    }
+}

@@ -1,0 +1,406 @@
+//! The simulated world and its step.
+
+use super::broad;
+use super::energy::{ContactEnergy, Energy};
+use super::law::{self, Geometry, History, Kinematics, Response, StepContext};
+use super::model::{reduced_mass, rolling_radius, ContactRule, PairParams};
+use crate::error::{Error, Result};
+use crate::scene::{HistoryAtStep0, HistoryUpdate, Plane, Setup, WallTorqueArm};
+use nalgebra::Vector3;
+use rayon::prelude::*;
+use std::time::{Duration, Instant};
+
+type V3 = Vector3<f64>;
+
+/// A contact between spheres a < b, or between plane a and sphere b.
+#[derive(Debug, Clone)]
+struct Contact {
+    a: u32,
+    b: u32,
+    params: PairParams,
+    history: History,
+}
+
+/// Wall-clock time spent in each stage of the step, summed over the run.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct StageTimers {
+    pub integrate: Duration,
+    pub broad: Duration,
+    pub narrow: Duration,
+    pub laws: Duration,
+    pub scatter: Duration,
+    pub energy: Duration,
+}
+
+pub struct World {
+    pub dt: f64,
+    pub step: u64,
+    pub gravity: V3,
+    pub pos: Vec<V3>,
+    pub vel: Vec<V3>,
+    pub omega: Vec<V3>,
+    pub force: Vec<V3>,
+    pub torque: Vec<V3>,
+    pub radius: Vec<f64>,
+    pub mass: Vec<f64>,
+    inv_mass: Vec<f64>,
+    inv_inertia: Vec<f64>,
+    material: Vec<usize>,
+    planes: Vec<Plane>,
+    rules: Vec<ContactRule>,
+    rule_index: Vec<Vec<Option<usize>>>,
+    history_update: HistoryUpdate,
+    wall_arm: WallTorqueArm,
+    history_at_step0: HistoryAtStep0,
+    pairs: Vec<Contact>,
+    walls: Vec<Contact>,
+    /// Normal force summed over each plane's contacts at the current step, N.
+    pub plane_force: Vec<f64>,
+    /// Accumulated dissipation and current elastic store of the contacts.
+    contact_energy: Energy,
+    pub timers: StageTimers,
+    // Per-step scratch, kept to avoid reallocating.
+    candidates: Vec<(u32, u32)>,
+    responses: Vec<Response>,
+}
+
+impl World {
+    /// Builds the world and evaluates the forces at t = 0, so that the first step has a_0.
+    pub fn new(setup: &Setup) -> Result<World> {
+        let s = &setup.spheres;
+        let mut w = World {
+            dt: setup.dt,
+            step: 0,
+            gravity: setup.gravity,
+            pos: s.iter().map(|s| s.position).collect(),
+            vel: s.iter().map(|s| s.velocity).collect(),
+            omega: s.iter().map(|s| s.spin).collect(),
+            force: vec![V3::zeros(); s.len()],
+            torque: vec![V3::zeros(); s.len()],
+            radius: s.iter().map(|s| s.radius).collect(),
+            mass: s.iter().map(|s| s.mass).collect(),
+            inv_mass: s.iter().map(|s| 1.0 / s.mass).collect(),
+            inv_inertia: s.iter().map(|s| 1.0 / s.inertia()).collect(),
+            material: s.iter().map(|s| s.material).collect(),
+            planes: setup.planes.clone(),
+            rules: setup.rules.clone(),
+            rule_index: setup.rule_index.clone(),
+            history_update: setup.conventions.tangential_history,
+            wall_arm: setup.conventions.wall_torque_arm,
+            history_at_step0: setup.conventions.history_at_step0,
+            pairs: Vec::new(),
+            walls: Vec::new(),
+            plane_force: vec![0.0; setup.planes.len()],
+            contact_energy: Energy::default(),
+            timers: StageTimers::default(),
+            candidates: Vec::new(),
+            responses: Vec::new(),
+        };
+        let ctx = StepContext {
+            dt: w.dt,
+            work_dt: 0.0,
+            update_history: w.history_at_step0 == HistoryAtStep0::Store,
+            history: w.history_update,
+        };
+        w.compute_forces(&ctx);
+        w.check_finite()?;
+        Ok(w)
+    }
+
+    pub fn time(&self) -> f64 {
+        self.step as f64 * self.dt
+    }
+
+    pub fn len(&self) -> usize {
+        self.pos.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.pos.is_empty()
+    }
+
+    pub fn contact_count(&self) -> usize {
+        self.pairs.len() + self.walls.len()
+    }
+
+    /// One velocity-Verlet step: x, v and f all end at t_{n+1}. Contact laws see the half-step
+    /// velocity v_{n+1/2}, exactly as LIGGGHTS' `fix nve/sphere` and YADE's leapfrog do.
+    pub fn step(&mut self) -> Result<()> {
+        let t0 = Instant::now();
+        self.half_kick();
+        let dt = self.dt;
+        self.pos
+            .par_iter_mut()
+            .zip(self.vel.par_iter())
+            .for_each(|(x, v)| *x += v * dt);
+        self.timers.integrate += t0.elapsed();
+
+        let ctx = StepContext {
+            dt,
+            work_dt: dt,
+            update_history: true,
+            history: self.history_update,
+        };
+        self.compute_forces(&ctx);
+
+        let t1 = Instant::now();
+        self.half_kick();
+        self.step += 1;
+        self.timers.integrate += t1.elapsed();
+        self.check_finite()
+    }
+
+    fn half_kick(&mut self) {
+        let h = 0.5 * self.dt;
+        let g = self.gravity;
+        self.vel
+            .par_iter_mut()
+            .zip(self.force.par_iter())
+            .zip(self.inv_mass.par_iter())
+            .for_each(|((v, f), im)| *v += (f * *im + g) * h);
+        self.omega
+            .par_iter_mut()
+            .zip(self.torque.par_iter())
+            .zip(self.inv_inertia.par_iter())
+            .for_each(|((w, t), ii)| *w += t * (ii * h));
+    }
+
+    fn check_finite(&self) -> Result<()> {
+        let bad = self.pos.iter().zip(&self.vel).position(|(x, v)| {
+            !(x.iter().all(|c| c.is_finite()) && v.iter().all(|c| c.is_finite()))
+        });
+        match bad {
+            None => Ok(()),
+            Some(i) => Err(Error::Diverged {
+                step: self.step,
+                t: self.time(),
+                what: format!(
+                    "sphere {i} has a non-finite position or velocity; dt = {} s may be too \
+                     large for this packing",
+                    self.dt
+                ),
+            }),
+        }
+    }
+
+    fn pair_geometry(&self, a: usize, b: usize) -> Geometry {
+        let d = self.pos[b] - self.pos[a];
+        let dist = d.norm();
+        let delta = self.radius[a] + self.radius[b] - dist;
+        let n = if dist > 0.0 { d / dist } else { V3::z() };
+        Geometry {
+            n,
+            delta,
+            arm_a: self.radius[a] - 0.5 * delta,
+            arm_b: self.radius[b] - 0.5 * delta,
+        }
+    }
+
+    fn wall_geometry(&self, p: usize, b: usize) -> Geometry {
+        let pl = &self.planes[p];
+        let delta = self.radius[b] - (self.pos[b] - pl.point).dot(&pl.normal);
+        let arm_b = match self.wall_arm {
+            WallTorqueArm::RMinusHalfDelta => self.radius[b] - 0.5 * delta,
+            WallTorqueArm::RMinusDelta => self.radius[b] - delta,
+        };
+        Geometry {
+            n: pl.normal,
+            delta,
+            arm_a: 0.0,
+            arm_b,
+        }
+    }
+
+    fn pair_kinematics(&self, a: usize, b: usize, g: &Geometry) -> Kinematics {
+        let vb = self.vel[b] + self.omega[b].cross(&(-g.arm_b * g.n));
+        let va = self.vel[a] + self.omega[a].cross(&(g.arm_a * g.n));
+        Kinematics {
+            v_rel: vb - va,
+            w_a: self.omega[a],
+            w_b: self.omega[b],
+        }
+    }
+
+    fn wall_kinematics(&self, b: usize, g: &Geometry) -> Kinematics {
+        Kinematics {
+            v_rel: self.vel[b] + self.omega[b].cross(&(-g.arm_b * g.n)),
+            w_a: V3::zeros(),
+            w_b: self.omega[b],
+        }
+    }
+
+    fn rule(&self, ma: usize, mb: usize) -> &ContactRule {
+        let i =
+            self.rule_index[ma][mb].expect("validated: every touching material pair has a rule");
+        &self.rules[i]
+    }
+
+    /// Broad phase, history merge, laws and scatter at the current positions.
+    fn compute_forces(&mut self, ctx: &StepContext) {
+        let t0 = Instant::now();
+        let mut candidates = std::mem::take(&mut self.candidates);
+        broad::touching_pairs(&self.pos, &self.radius, &mut candidates);
+        let t1 = Instant::now();
+        self.timers.broad += t1 - t0;
+
+        // Merge the new pair list with the old contacts (both sorted): carry history over,
+        // mix parameters for new contacts, close the ones that ended.
+        let mut closing = ContactEnergy::default();
+        let old = std::mem::take(&mut self.pairs);
+        let mut pairs = Vec::with_capacity(candidates.len());
+        let mut it = old.into_iter().peekable();
+        for &(a, b) in &candidates {
+            while let Some(c) = it.next_if(|c| (c.a, c.b) < (a, b)) {
+                self.close(&c, false, ctx, &mut closing);
+            }
+            let (ai, bi) = (a as usize, b as usize);
+            match it.next_if(|c| (c.a, c.b) == (a, b)) {
+                Some(c) => pairs.push(c),
+                None => {
+                    let rule = self.rule(self.material[ai], self.material[bi]);
+                    let params = rule.mix(
+                        reduced_mass(self.mass[ai], Some(self.mass[bi])),
+                        rolling_radius(self.radius[ai], Some(self.radius[bi])),
+                    );
+                    let g = self.pair_geometry(ai, bi);
+                    pairs.push(Contact {
+                        a,
+                        b,
+                        params,
+                        history: History::new(&params, g.n),
+                    });
+                }
+            }
+        }
+        for c in it {
+            self.close(&c, false, ctx, &mut closing);
+        }
+
+        // Sphere–plane contacts, keyed (plane, sphere).
+        let old = std::mem::take(&mut self.walls);
+        let mut walls = Vec::new();
+        let mut it = old.into_iter().peekable();
+        for p in 0..self.planes.len() {
+            for b in 0..self.pos.len() {
+                let g = self.wall_geometry(p, b);
+                let key = (p as u32, b as u32);
+                while let Some(c) = it.next_if(|c| (c.a, c.b) < key) {
+                    self.close(&c, true, ctx, &mut closing);
+                }
+                let existing = it.next_if(|c| (c.a, c.b) == key);
+                if g.delta > 0.0 {
+                    walls.push(existing.unwrap_or_else(|| {
+                        let rule = self.rule(self.material[b], self.planes[p].material);
+                        let params = rule.mix(
+                            reduced_mass(self.mass[b], None),
+                            rolling_radius(self.radius[b], None),
+                        );
+                        Contact {
+                            a: key.0,
+                            b: key.1,
+                            params,
+                            history: History::new(&params, g.n),
+                        }
+                    }));
+                } else if let Some(c) = existing {
+                    self.close(&c, true, ctx, &mut closing);
+                }
+            }
+        }
+        for c in it {
+            self.close(&c, true, ctx, &mut closing);
+        }
+        let t2 = Instant::now();
+        self.timers.narrow += t2 - t1;
+
+        // Laws, in parallel; each contact owns its history, so the result is independent of
+        // the thread count.
+        let mut responses = std::mem::take(&mut self.responses);
+        let this = &*self;
+        pairs
+            .par_iter_mut()
+            .map(|c| {
+                let (a, b) = (c.a as usize, c.b as usize);
+                let g = this.pair_geometry(a, b);
+                let k = this.pair_kinematics(a, b, &g);
+                law::evaluate(&g, &k, &c.params, &mut c.history, ctx)
+            })
+            .chain(walls.par_iter_mut().map(|c| {
+                let (p, b) = (c.a as usize, c.b as usize);
+                let g = this.wall_geometry(p, b);
+                let k = this.wall_kinematics(b, &g);
+                law::evaluate(&g, &k, &c.params, &mut c.history, ctx)
+            }))
+            .collect_into_vec(&mut responses);
+        let t3 = Instant::now();
+        self.timers.laws += t3 - t2;
+
+        // Scatter in contact order: a fixed summation order makes the sums bit-identical.
+        self.force.iter_mut().for_each(|f| *f = V3::zeros());
+        self.torque.iter_mut().for_each(|t| *t = V3::zeros());
+        self.plane_force.iter_mut().for_each(|f| *f = 0.0);
+        let mut energy = Energy {
+            diss_normal: self.contact_energy.diss_normal,
+            diss_tangential_dashpot: self.contact_energy.diss_tangential_dashpot,
+            diss_tangential_slip: self.contact_energy.diss_tangential_slip,
+            diss_rolling: self.contact_energy.diss_rolling,
+            ..Energy::default()
+        };
+        closing.add_to(&mut energy);
+        let (pair_resp, wall_resp) = responses.split_at(pairs.len());
+        for (c, r) in pairs.iter().zip(pair_resp) {
+            let (a, b) = (c.a as usize, c.b as usize);
+            self.force[b] += r.force_b;
+            self.force[a] -= r.force_b;
+            self.torque[a] += r.torque_a;
+            self.torque[b] += r.torque_b;
+            r.energy.add_to(&mut energy);
+        }
+        for (c, r) in walls.iter().zip(wall_resp) {
+            let (p, b) = (c.a as usize, c.b as usize);
+            self.force[b] += r.force_b;
+            self.torque[b] += r.torque_b;
+            self.plane_force[p] += r.fn_;
+            r.energy.add_to(&mut energy);
+        }
+        self.contact_energy = energy;
+        self.pairs = pairs;
+        self.walls = walls;
+        self.candidates = candidates;
+        self.responses = responses;
+        self.timers.scatter += t3.elapsed();
+    }
+
+    /// Books the end of a contact that the new positions no longer support.
+    fn close(&self, c: &Contact, wall: bool, ctx: &StepContext, acc: &mut ContactEnergy) {
+        let (a, b) = (c.a as usize, c.b as usize);
+        let (g, k) = if wall {
+            let g = self.wall_geometry(a, b);
+            (g, self.wall_kinematics(b, &g))
+        } else {
+            let g = self.pair_geometry(a, b);
+            (g, self.pair_kinematics(a, b, &g))
+        };
+        let e = law::close(&g, &k, &c.history, ctx);
+        acc.diss_normal += e.diss_normal;
+        acc.diss_tangential_dashpot += e.diss_tangential_dashpot;
+        acc.diss_tangential_slip += e.diss_tangential_slip;
+        acc.diss_rolling += e.diss_rolling;
+    }
+
+    /// All energy terms at the current (synchronous) time.
+    pub fn energy(&mut self) -> Energy {
+        let t0 = Instant::now();
+        let mut e = self.contact_energy;
+        e.kin_trans = 0.0;
+        e.kin_rot = 0.0;
+        e.pot = 0.0;
+        for i in 0..self.pos.len() {
+            e.kin_trans += 0.5 * self.mass[i] * self.vel[i].norm_squared();
+            e.kin_rot += 0.5 / self.inv_inertia[i] * self.omega[i].norm_squared();
+            e.pot -= self.mass[i] * self.gravity.dot(&self.pos[i]);
+        }
+        self.timers.energy += t0.elapsed();
+        e
+    }
+}

@@ -1,0 +1,46 @@
+//! The crate-wide error type. Every variant names what failed and where, so that the CLI can
+//! print it verbatim and exit with code 2.
+
+use std::path::PathBuf;
+
+/// A scene that fails validation: the file, the dotted field path and what is allowed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{file}: field `{field}`: {message}")]
+pub struct SceneError {
+    pub file: PathBuf,
+    pub field: String,
+    pub message: String,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+    #[error("unknown case `{name}`; `crossdem cases` lists the canonical cases, or give a path to a .toml scene")]
+    UnknownCase { name: String },
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{path}: {message}")]
+    Trace { path: PathBuf, message: String },
+    #[error("{0}")]
+    Usage(String),
+    #[error("the analytic solution does not cover this scene: {0}")]
+    Analytic(String),
+    #[error("simulation diverged at step {step} (t = {t} s): {what}")]
+    Diverged { step: u64, t: f64, what: String },
+}
+
+impl Error {
+    pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        Error::Io {
+            path: path.into(),
+            source,
+        }
+    }
+}
+
+pub type Result<T, E = Error> = std::result::Result<T, E>;

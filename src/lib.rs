@@ -1,0 +1,17 @@
+//! crossdem: a discrete element method core and a cross-validation harness.
+//!
+//! Data flows one way: [`scene`] (an engine-neutral TOML description) → an engine run
+//! ([`dem`] for the Rust core, [`analytic`] for exact solutions) → a [`trace`] (a time series of
+//! named quantities) → [`summary`] metrics → [`verify`] verdicts.
+
+pub mod analytic;
+pub mod cases;
+pub mod dem;
+pub mod error;
+pub mod run;
+pub mod scene;
+pub mod summary;
+pub mod trace;
+pub mod verify;
+
+pub use error::Error;

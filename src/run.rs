@@ -1,0 +1,343 @@
+//! Running a scene in an engine and writing `DIR/<engine>/trace.csv` and `summary.json`.
+
+use crate::analytic::drop::{DropParams, DropSolution};
+use crate::dem::model::Damping;
+use crate::dem::{Energy, World};
+use crate::error::{Error, Result};
+use crate::scene::{Field, Setup};
+use crate::summary::{summarize, RunInfo, Summary, SCHEMA};
+use crate::trace::{write_atomic, Trace};
+use std::io::IsTerminal;
+use std::path::Path;
+use std::time::Instant;
+
+/// The engines this build can run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Engine {
+    /// The Rust core.
+    Crossdem,
+    /// The exact solution (drop cases).
+    Analytic,
+}
+
+impl Engine {
+    pub fn name(self) -> &'static str {
+        match self {
+            Engine::Crossdem => "crossdem",
+            Engine::Analytic => "analytic",
+        }
+    }
+}
+
+#[derive(Debug, Clone, Default)]
+pub struct RunOptions {
+    /// Size of the rayon pool; `None` uses rayon's default (one thread per core).
+    pub threads: Option<usize>,
+    /// Draw a progress bar (only when stderr is a terminal).
+    pub progress: bool,
+}
+
+/// Which slots exist anywhere in the scene decides which energy columns the trace has: a slot
+/// that no rule uses adds no column.
+struct EnergyColumns {
+    damping: bool,
+    tangential: bool,
+    tangential_dashpot: bool,
+    rolling: bool,
+}
+
+impl EnergyColumns {
+    fn of(setup: &Setup) -> EnergyColumns {
+        let r = &setup.rules;
+        EnergyColumns {
+            damping: r.iter().any(|r| r.damping != Damping::None),
+            tangential: r.iter().any(|r| r.tangential.is_some()),
+            tangential_dashpot: r.iter().any(|r| r.tangential.is_some_and(|t| t.cs > 0.0)),
+            rolling: r.iter().any(|r| r.rolling.is_some()),
+        }
+    }
+
+    fn names(&self) -> Vec<&'static str> {
+        let mut v = vec!["e_kin_trans", "e_kin_rot", "e_pot", "e_el_normal"];
+        if self.tangential {
+            v.push("e_el_tangential");
+        }
+        if self.rolling {
+            v.push("e_el_rolling");
+        }
+        if self.damping {
+            v.push("e_diss_normal");
+        }
+        if self.tangential_dashpot {
+            v.push("e_diss_tangential_dashpot");
+        }
+        if self.tangential {
+            v.push("e_diss_tangential_slip");
+        }
+        if self.rolling {
+            v.push("e_diss_rolling");
+        }
+        v.push("e_total");
+        v
+    }
+
+    fn values(&self, e: &Energy) -> Vec<f64> {
+        self.names()
+            .iter()
+            .map(|n| match *n {
+                "e_kin_trans" => e.kin_trans,
+                "e_kin_rot" => e.kin_rot,
+                "e_pot" => e.pot,
+                "e_el_normal" => e.el_normal,
+                "e_el_tangential" => e.el_tangential,
+                "e_el_rolling" => e.el_rolling,
+                "e_diss_normal" => e.diss_normal,
+                "e_diss_tangential_dashpot" => e.diss_tangential_dashpot,
+                "e_diss_tangential_slip" => e.diss_tangential_slip,
+                "e_diss_rolling" => e.diss_rolling,
+                "e_total" => e.total(),
+                other => unreachable!("energy column {other} has no value"),
+            })
+            .collect()
+    }
+}
+
+/// The trace columns of a scene, shared by every engine that runs it.
+pub fn columns(setup: &Setup) -> Vec<(String, String)> {
+    let mut c = vec![("t".to_string(), "s".to_string())];
+    for t in &setup.track {
+        for f in &t.fields {
+            c.push((format!("{}.{}", t.name, f.name()), f.unit().to_string()));
+        }
+    }
+    for p in &setup.planes {
+        c.push((format!("{}.fn", p.name), "N".into()));
+    }
+    c.push(("contacts".into(), "-".into()));
+    for n in EnergyColumns::of(setup).names() {
+        c.push((n.into(), "J".into()));
+    }
+    c
+}
+
+fn field_value(w: &World, body: usize, f: Field) -> f64 {
+    use Field::*;
+    match f {
+        X => w.pos[body].x,
+        Y => w.pos[body].y,
+        Z => w.pos[body].z,
+        Vx => w.vel[body].x,
+        Vy => w.vel[body].y,
+        Vz => w.vel[body].z,
+        Wx => w.omega[body].x,
+        Wy => w.omega[body].y,
+        Wz => w.omega[body].z,
+    }
+}
+
+fn record(setup: &Setup, ecols: &EnergyColumns, w: &mut World, trace: &mut Trace) {
+    let mut row = vec![w.time()];
+    for t in &setup.track {
+        for f in &t.fields {
+            row.push(field_value(w, t.body, *f));
+        }
+    }
+    row.extend_from_slice(&w.plane_force);
+    row.push(w.contact_count() as f64);
+    let e = w.energy();
+    row.extend(ecols.values(&e));
+    trace.push_row(&row);
+}
+
+fn run_info(setup: &Setup, engine: &str, threads: usize, wall: f64) -> RunInfo {
+    RunInfo {
+        engine: engine.into(),
+        case: setup.name.clone(),
+        dt: setup.dt,
+        dt_over_critical: setup.dt / setup.dt_critical,
+        dt_over_contact_duration: setup.dt / setup.contact_duration,
+        steps: setup.steps,
+        particles: setup.spheres.len(),
+        threads,
+        wall_time_s: wall,
+        particle_steps_per_s: if wall > 0.0 {
+            setup.spheres.len() as f64 * setup.steps as f64 / wall
+        } else {
+            0.0
+        },
+    }
+}
+
+fn progress_bar(steps: u64, show: bool, label: &str) -> indicatif::ProgressBar {
+    if show && std::io::stderr().is_terminal() {
+        let pb = indicatif::ProgressBar::new(steps);
+        pb.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{prefix} [{bar:40}] {pos}/{len} steps ({eta} left)",
+            )
+            .expect("static template")
+            .progress_chars("=> "),
+        );
+        pb.set_prefix(label.to_string());
+        pb
+    } else {
+        indicatif::ProgressBar::hidden()
+    }
+}
+
+/// Runs the Rust core on a validated scene.
+pub fn run_core(setup: &Setup, opts: &RunOptions) -> Result<(Trace, Summary)> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(opts.threads.unwrap_or(0))
+        .build()
+        .map_err(|e| Error::Usage(format!("--threads: cannot build a thread pool: {e}")))?;
+    let threads = pool.current_num_threads();
+    pool.install(|| {
+        let ecols = EnergyColumns::of(setup);
+        let mut trace = Trace::new(&columns(setup));
+        let pb = progress_bar(setup.steps, opts.progress, &setup.name);
+        let start = Instant::now();
+        let mut w = World::new(setup)?;
+        record(setup, &ecols, &mut w, &mut trace);
+        let every = setup.output_every as u64;
+        for n in 1..=setup.steps {
+            w.step()?;
+            if n % every == 0 || n == setup.steps {
+                record(setup, &ecols, &mut w, &mut trace);
+            }
+            if n % 1024 == 0 {
+                pb.set_position(n);
+            }
+        }
+        pb.finish_and_clear();
+        let wall = start.elapsed().as_secs_f64();
+        let info = run_info(setup, "crossdem", threads, wall);
+        let metrics = summarize(&trace, setup.summary.as_ref(), setup.dt);
+        Ok((
+            trace,
+            Summary {
+                schema: SCHEMA.into(),
+                run: info,
+                metrics,
+                exact: Default::default(),
+            },
+        ))
+    })
+}
+
+/// The drop parameters of a scene, if it is a single sphere dropped straight down on a
+/// horizontal plane under gravity: the setting the exact solution covers.
+pub fn drop_params(setup: &Setup) -> Result<DropParams> {
+    let unsupported = |why: &str| {
+        Error::Analytic(format!(
+            "scene `{}`: {why}; the exact drop solution needs one sphere falling straight down \
+             on one horizontal plane at z = 0 under gravity along −z",
+            setup.name
+        ))
+    };
+    let [s] = setup.spheres.as_slice() else {
+        return Err(unsupported("not exactly one sphere"));
+    };
+    let [p] = setup.planes.as_slice() else {
+        return Err(unsupported("not exactly one plane"));
+    };
+    if p.normal != nalgebra::Vector3::z() || p.point.z != 0.0 {
+        return Err(unsupported("the plane is not z = 0 with normal +z"));
+    }
+    if setup.gravity.x != 0.0 || setup.gravity.y != 0.0 || setup.gravity.z >= 0.0 {
+        return Err(unsupported("gravity is not along −z"));
+    }
+    if s.velocity.x != 0.0 || s.velocity.y != 0.0 || s.spin != nalgebra::Vector3::zeros() {
+        return Err(unsupported("the sphere moves sideways or spins"));
+    }
+    let rule = setup
+        .rule(s.material, p.material)
+        .ok_or_else(|| unsupported("no sphere–plane rule"))?;
+    let cn = match rule.damping {
+        Damping::None => 0.0,
+        Damping::Ratio { zeta } => 2.0 * zeta * (s.mass * rule.kn).sqrt(),
+        Damping::Absolute { cn } => cn,
+    };
+    Ok(DropParams {
+        mass: s.mass,
+        radius: s.radius,
+        z0: s.position.z,
+        v0: s.velocity.z,
+        kn: rule.kn,
+        cn,
+        g: -setup.gravity.z,
+        no_tension: rule.no_tension,
+    })
+}
+
+/// Samples the exact solution at the scene's output times, in the core's columns.
+pub fn run_analytic(setup: &Setup) -> Result<(Trace, Summary)> {
+    let params = drop_params(setup)?;
+    let start = Instant::now();
+    let t_end = setup.steps as f64 * setup.dt;
+    let sol = DropSolution::solve(params, t_end)?;
+    let cols = columns(setup);
+    let mut trace = Trace::new(&cols);
+    let s0 = &setup.spheres[0];
+    let every = setup.output_every as u64;
+    let mut n = 0u64;
+    let mut row = Vec::with_capacity(cols.len());
+    loop {
+        let t = n as f64 * setup.dt;
+        let st = sol.state(t);
+        let [kin, pot, el, diss] = sol.energy(t);
+        row.clear();
+        for (name, _) in &cols {
+            let field = name.rsplit('.').next().unwrap_or("");
+            let v = match (name.as_str(), field) {
+                ("t", _) => t,
+                ("contacts", _) => f64::from(st.force != 0.0 || st.z < params.radius),
+                ("e_kin_trans", _) => kin,
+                ("e_pot", _) => pot,
+                ("e_el_normal", _) => el,
+                ("e_diss_normal", _) => diss,
+                ("e_total", _) => params.energy0(),
+                (_, "fn") => st.force,
+                (_, "z") => st.z,
+                (_, "vz") => st.v,
+                (_, "x") => s0.position.x,
+                (_, "y") => s0.position.y,
+                _ => 0.0,
+            };
+            row.push(v);
+        }
+        trace.push_row(&row);
+        if n >= setup.steps {
+            break;
+        }
+        n = (n + every).min(setup.steps);
+    }
+    let wall = start.elapsed().as_secs_f64();
+    let mut info = run_info(setup, "analytic", 1, wall);
+    info.particle_steps_per_s = 0.0;
+    let metrics = summarize(&trace, setup.summary.as_ref(), setup.dt);
+    Ok((
+        trace,
+        Summary {
+            schema: SCHEMA.into(),
+            run: info,
+            metrics,
+            exact: sol.metrics(),
+        },
+    ))
+}
+
+pub fn run(setup: &Setup, engine: Engine, opts: &RunOptions) -> Result<(Trace, Summary)> {
+    match engine {
+        Engine::Crossdem => run_core(setup, opts),
+        Engine::Analytic => run_analytic(setup),
+    }
+}
+
+/// Writes `dir/<engine>/trace.csv` and `summary.json`, each atomically.
+pub fn write_outputs(dir: &Path, trace: &Trace, summary: &Summary) -> Result<()> {
+    let sub = dir.join(&summary.run.engine);
+    trace.write_csv(&sub.join("trace.csv"))?;
+    let json = serde_json::to_string_pretty(summary).expect("summary serialises");
+    write_atomic(&sub.join("summary.json"), format!("{json}\n").as_bytes())
+}

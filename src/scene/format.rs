@@ -1,0 +1,342 @@
+//! The scene file as written by people: serde types mirroring the TOML one to one.
+//!
+//! Every struct denies unknown keys, so a misspelt option is an error instead of a silent default.
+//! Defaults are documented on the field and in README.md ("Scene format").
+
+use serde::{Deserialize, Serialize};
+
+pub type Vec3 = [f64; 3];
+
+fn zero3() -> Vec3 {
+    [0.0; 3]
+}
+fn one() -> usize {
+    1
+}
+fn yes() -> bool {
+    true
+}
+fn default_overlap_tolerance() -> f64 {
+    1e-6
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneFile {
+    /// Format version; only 1 exists.
+    pub version: u32,
+    /// Short identifier used in output folders and reports.
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    /// Gravitational acceleration in m/s²; default none.
+    #[serde(default = "zero3")]
+    pub gravity: Vec3,
+    pub time: TimeSpec,
+    #[serde(default)]
+    pub conventions: Conventions,
+    pub materials: Vec<MaterialSpec>,
+    #[serde(default)]
+    pub contacts: Vec<ContactRuleSpec>,
+    #[serde(default)]
+    pub spheres: Vec<SphereSpec>,
+    #[serde(default)]
+    pub grids: Vec<GridSpec>,
+    #[serde(default)]
+    pub planes: Vec<PlaneSpec>,
+    #[serde(default)]
+    pub output: OutputSpec,
+    #[serde(default)]
+    pub checks: ChecksSpec,
+    /// Which scalar metrics the summary computes; none gives only run information.
+    #[serde(default)]
+    pub summary: Option<SummarySpec>,
+    /// Acceptance checks that `crossdem verify` applies to this case.
+    #[serde(default)]
+    pub tolerances: Vec<ToleranceSpec>,
+}
+
+/// One acceptance check on a summary metric. Either `max` (an upper bound on the metric itself)
+/// or `against` with `abs` and/or `rel` (a bound on the difference to another engine's value).
+/// `reason` is mandatory: a tolerance without a written reason is not accepted.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ToleranceSpec {
+    pub metric: String,
+    /// The engine compared with: `analytic` (later also `yade`, `liggghts`).
+    pub against: Option<String>,
+    pub abs: Option<f64>,
+    pub rel: Option<f64>,
+    pub max: Option<f64>,
+    pub reason: String,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TimeSpec {
+    /// Absolute time step in s. Exactly one of `dt` and `dt_fraction` is given.
+    pub dt: Option<f64>,
+    /// Time step as a fraction of the critical step 2·√(m*/k_n) of the stiffest, lightest pair.
+    pub dt_fraction: Option<f64>,
+    /// Simulated time in s; the run takes round(duration/dt) steps.
+    pub duration: f64,
+}
+
+/// Conventions on which YADE and LIGGGHTS differ; the core follows either (CASES.md).
+/// Defaults follow LIGGGHTS, whose integrator convention the core shares.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Conventions {
+    /// How the tangential (and rolling) spring history follows a turning contact normal.
+    #[serde(default)]
+    pub tangential_history: HistoryUpdate,
+    /// Lever arm of a sphere–plane contact force about the sphere centre.
+    #[serde(default)]
+    pub wall_torque_arm: WallTorqueArm,
+    /// Whether the spring histories are incremented in the force evaluation at t = 0.
+    #[serde(default)]
+    pub history_at_step0: HistoryAtStep0,
+}
+
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum HistoryUpdate {
+    /// Projected onto the new tangent plane each step (LIGGGHTS).
+    #[default]
+    Project,
+    /// Rotated with the contact frame, first order, including the twist (YADE).
+    Rotate,
+}
+
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum WallTorqueArm {
+    /// R − δ/2 (LIGGGHTS walls, YADE `Box`/`Facet`).
+    #[default]
+    RMinusHalfDelta,
+    /// R − δ (YADE `Wall`).
+    RMinusDelta,
+}
+
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum HistoryAtStep0 {
+    /// The set-up force evaluation does not store history (LIGGGHTS `shearupdate = 0`).
+    #[default]
+    Skip,
+    /// The first evaluation stores it like any other (YADE).
+    Store,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialSpec {
+    pub name: String,
+    /// kg/m³; spheres of this material get m = ρ·4/3·π·r³ unless they give `mass`.
+    /// Plane materials need none.
+    pub density: Option<f64>,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContactRuleSpec {
+    /// The two materials this rule applies to (order irrelevant).
+    pub between: [String; 2],
+    pub normal: NormalSpec,
+    #[serde(default)]
+    pub damping: DampingSpec,
+    #[serde(default)]
+    pub tangential: TangentialSpec,
+    #[serde(default)]
+    pub rolling: RollingSpec,
+    /// Clamp the normal force at f_n ≥ 0 (Iwashita–Oda's no-tension joint); default true.
+    #[serde(default = "yes")]
+    pub no_tension: bool,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(tag = "model", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum NormalSpec {
+    /// f_n = k_n·δ, k_n in N/m.
+    Linear { kn: f64 },
+}
+
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[serde(tag = "model", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum DampingSpec {
+    #[default]
+    None,
+    /// c_n = 2ζ·√(m*·k_n), m* the reduced mass of the pair (the sphere's mass for a plane).
+    Ratio { zeta: f64 },
+    /// c_n in N·s/m, the same for every pair of this rule.
+    Absolute { cn: f64 },
+}
+
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[serde(tag = "model", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum TangentialSpec {
+    #[default]
+    None,
+    /// Incremental spring k_s (N/m), optional dashpot c_s (N·s/m, active while sticking) and a
+    /// Coulomb slider |f_s| ≤ μ·f_n.
+    Spring {
+        ks: f64,
+        #[serde(default)]
+        cs: f64,
+        mu: f64,
+    },
+}
+
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[serde(tag = "model", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum RollingSpec {
+    #[default]
+    None,
+    /// Iwashita–Oda spring–slider: M = −k_r·θ_r capped at μ_r·R*·f_n; k_r defaults to k_s·R*².
+    SpringSlider { kr: Option<f64>, mu_r: f64 },
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SphereSpec {
+    /// Optional name, used by `output.track` and `summary`.
+    pub name: Option<String>,
+    pub material: String,
+    pub radius: f64,
+    pub position: Vec3,
+    #[serde(default = "zero3")]
+    pub velocity: Vec3,
+    /// Angular velocity in rad/s.
+    #[serde(default = "zero3")]
+    pub spin: Vec3,
+    /// Overrides ρ·V when the case fixes the mass (stack9: m = 1361 kg).
+    pub mass: Option<f64>,
+}
+
+/// A regular grid of spheres with radii drawn uniformly from [radius_min, radius_max] by a seeded
+/// generator (SplitMix64, so a seed gives the same packing on every platform and version).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GridSpec {
+    pub material: String,
+    /// Centre of the first sphere.
+    pub origin: Vec3,
+    pub counts: [usize; 3],
+    /// Centre-to-centre spacing in m.
+    pub spacing: f64,
+    pub radius_min: f64,
+    pub radius_max: f64,
+    pub seed: u64,
+    #[serde(default = "zero3")]
+    pub velocity: Vec3,
+}
+
+/// A fixed infinite plane; spheres live on the side the normal points to.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlaneSpec {
+    pub name: String,
+    pub material: String,
+    pub point: Vec3,
+    pub normal: Vec3,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSpec {
+    /// Write a trace row every this many steps (step 0 always).
+    #[serde(default = "one")]
+    pub every: usize,
+    /// Bodies whose state goes into the trace.
+    #[serde(default)]
+    pub track: Vec<TrackSpec>,
+}
+
+impl Default for OutputSpec {
+    fn default() -> Self {
+        OutputSpec {
+            every: 1,
+            track: Vec::new(),
+        }
+    }
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrackSpec {
+    pub body: String,
+    /// Any of x, y, z, vx, vy, vz, wx, wy, wz; default x, y, z, vx, vy, vz.
+    #[serde(default = "default_fields")]
+    pub fields: Vec<Field>,
+}
+
+fn default_fields() -> Vec<Field> {
+    use Field::*;
+    vec![X, Y, Z, Vx, Vy, Vz]
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Field {
+    X,
+    Y,
+    Z,
+    Vx,
+    Vy,
+    Vz,
+    Wx,
+    Wy,
+    Wz,
+}
+
+impl Field {
+    pub fn name(self) -> &'static str {
+        use Field::*;
+        match self {
+            X => "x",
+            Y => "y",
+            Z => "z",
+            Vx => "vx",
+            Vy => "vy",
+            Vz => "vz",
+            Wx => "wx",
+            Wy => "wy",
+            Wz => "wz",
+        }
+    }
+    pub fn unit(self) -> &'static str {
+        use Field::*;
+        match self {
+            X | Y | Z => "m",
+            Vx | Vy | Vz => "m/s",
+            Wx | Wy | Wz => "rad/s",
+        }
+    }
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ChecksSpec {
+    /// Largest initial overlap accepted, as a fraction of the smaller radius (default 1e-6:
+    /// "exactly touching" up to round-off, as in stack9).
+    #[serde(default = "default_overlap_tolerance")]
+    pub initial_overlap_tolerance: f64,
+}
+
+impl Default for ChecksSpec {
+    fn default() -> Self {
+        ChecksSpec {
+            initial_overlap_tolerance: default_overlap_tolerance(),
+        }
+    }
+}
+
+/// Which case-specific metrics `summary.json` holds (see `summary`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum SummarySpec {
+    /// A ball bouncing on a plane: contact durations, restitutions, apexes, rest.
+    Drop { body: String, plane: String },
+    /// A column of spheres: energy conservation and the top ball's range.
+    Stack { body: String },
+}

@@ -1,0 +1,57 @@
+//! The engine-neutral scene: a TOML file ([`format`]) validated into a [`Setup`] that every
+//! engine consumes. Validation happens before any step runs; each error names the file, the
+//! field (a dotted path as in the TOML) and the allowed range.
+
+pub mod format;
+mod grid;
+mod validate;
+
+pub use format::{Conventions, Field, HistoryAtStep0, HistoryUpdate, SceneFile, WallTorqueArm};
+pub use grid::SplitMix64;
+pub use validate::{
+    Material, Plane, ResolvedSummary, Setup, Sphere, Track, CRITICAL_STEP_SAFETY_NOTE,
+};
+
+use crate::error::SceneError;
+use std::path::Path;
+
+/// Reads, parses and validates a scene file.
+pub fn load(path: &Path) -> Result<Setup, SceneError> {
+    let text = std::fs::read_to_string(path).map_err(|e| SceneError {
+        file: path.to_path_buf(),
+        field: "(file)".into(),
+        message: format!("cannot read: {e}"),
+    })?;
+    parse(&text, path)
+}
+
+/// Parses and validates scene text; `path` is only used in messages.
+pub fn parse(text: &str, path: &Path) -> Result<Setup, SceneError> {
+    let file = parse_file(text, path)?;
+    validate::validate(file, path)
+}
+
+/// Parses without validating (used by generators that need the raw structure).
+pub fn parse_file(text: &str, path: &Path) -> Result<SceneFile, SceneError> {
+    let de = toml::Deserializer::new(text);
+    serde_path_to_error::deserialize(de).map_err(|e| {
+        let field = e.path().to_string();
+        let inner = e.into_inner();
+        let location = inner
+            .span()
+            .map(|s| {
+                let line = text[..s.start.min(text.len())].matches('\n').count() + 1;
+                format!(" (line {line})")
+            })
+            .unwrap_or_default();
+        SceneError {
+            file: path.to_path_buf(),
+            field: if field == "." || field.is_empty() {
+                "(top level)".into()
+            } else {
+                field
+            },
+            message: format!("{}{location}", inner.message().trim_end()),
+        }
+    })
+}

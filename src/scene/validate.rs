@@ -1,0 +1,731 @@
+//! Scene validation: from the file as written to a [`Setup`] the engines can trust.
+
+use super::format::*;
+use super::grid;
+use crate::dem::model::{reduced_mass, ContactRule, Damping, Rolling, Tangential};
+use crate::error::SceneError;
+use nalgebra::Vector3;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+/// Why the critical step is checked the way it is; repeated in the README.
+pub const CRITICAL_STEP_SAFETY_NOTE: &str =
+    "dt must be below the critical step 2/ω of the stiffest single contact (normal, tangential \
+     and rolling modes of the lightest pair); a sphere with several contacts is stiffer still, \
+     so dense packings want a fraction well below 1";
+
+/// Largest number of steps a scene may ask for; beyond this a typo in dt or duration is likelier
+/// than intent, and the run would not finish in a CI job anyway.
+const MAX_STEPS: f64 = 1e10;
+
+/// Engines a tolerance may compare against.
+pub const KNOWN_ENGINES: &[&str] = &["analytic", "crossdem", "yade", "liggghts"];
+
+#[derive(Debug, Clone)]
+pub struct Material {
+    pub name: String,
+    pub density: Option<f64>,
+}
+
+#[derive(Debug, Clone)]
+pub struct Sphere {
+    pub name: Option<String>,
+    pub material: usize,
+    pub radius: f64,
+    pub mass: f64,
+    pub position: Vector3<f64>,
+    pub velocity: Vector3<f64>,
+    pub spin: Vector3<f64>,
+}
+
+impl Sphere {
+    /// Moment of inertia of a solid sphere, 2/5·m·r².
+    pub fn inertia(&self) -> f64 {
+        0.4 * self.mass * self.radius * self.radius
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct Plane {
+    pub name: String,
+    pub material: usize,
+    pub point: Vector3<f64>,
+    /// Unit normal, pointing to the side where spheres live.
+    pub normal: Vector3<f64>,
+}
+
+#[derive(Debug, Clone)]
+pub struct Track {
+    pub body: usize,
+    pub name: String,
+    pub fields: Vec<Field>,
+}
+
+/// The summary spec with names resolved to indices and the geometry it needs.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case")]
+pub enum ResolvedSummary {
+    Drop {
+        body: String,
+        plane: String,
+        radius: f64,
+    },
+    Stack {
+        body: String,
+    },
+}
+
+/// A validated scene.
+#[derive(Debug, Clone)]
+pub struct Setup {
+    pub name: String,
+    pub description: String,
+    pub source: PathBuf,
+    pub gravity: Vector3<f64>,
+    pub dt: f64,
+    pub steps: u64,
+    /// Critical step of the stiffest single contact the scene can form (∞ if none can form).
+    pub dt_critical: f64,
+    /// π·√(m*/k_n) of the same pair: the shortest contact duration.
+    pub contact_duration: f64,
+    pub output_every: usize,
+    pub conventions: Conventions,
+    pub materials: Vec<Material>,
+    pub rules: Vec<ContactRule>,
+    /// `rule_index[a][b]`: the rule for materials a and b, if any.
+    pub rule_index: Vec<Vec<Option<usize>>>,
+    pub spheres: Vec<Sphere>,
+    pub planes: Vec<Plane>,
+    pub track: Vec<Track>,
+    pub summary: Option<ResolvedSummary>,
+    /// The scene as parsed, for generators that want the original wording.
+    pub file: SceneFile,
+}
+
+impl Setup {
+    pub fn rule(&self, ma: usize, mb: usize) -> Option<&ContactRule> {
+        self.rule_index[ma][mb].map(|i| &self.rules[i])
+    }
+
+    /// Rebuilds the time settings for another absolute step (the `--dt` flag), with the same
+    /// checks as the scene's own `time.dt`.
+    pub fn with_dt(mut self, dt: f64) -> Result<Setup, SceneError> {
+        let c = Checker { file: &self.source };
+        check_dt(&c, "--dt", dt, self.dt_critical)?;
+        self.steps = steps_for(&c, self.file.time.duration, dt)?;
+        self.dt = dt;
+        Ok(self)
+    }
+
+    pub fn sphere_by_name(&self, name: &str) -> Option<usize> {
+        self.spheres
+            .iter()
+            .position(|s| s.name.as_deref() == Some(name))
+    }
+}
+
+struct Checker<'a> {
+    file: &'a Path,
+}
+
+impl Checker<'_> {
+    fn err(&self, field: impl Into<String>, message: impl Into<String>) -> SceneError {
+        SceneError {
+            file: self.file.to_path_buf(),
+            field: field.into(),
+            message: message.into(),
+        }
+    }
+    fn finite(&self, field: &str, v: f64) -> Result<f64, SceneError> {
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            Err(self.err(field, format!("must be a finite number, got {v}")))
+        }
+    }
+    fn positive(&self, field: &str, v: f64, unit: &str) -> Result<f64, SceneError> {
+        if v.is_finite() && v > 0.0 {
+            Ok(v)
+        } else {
+            Err(self.err(
+                field,
+                format!("must be > 0 {unit} and finite, got {v}").replace("  ", " "),
+            ))
+        }
+    }
+    fn non_negative(&self, field: &str, v: f64, unit: &str) -> Result<f64, SceneError> {
+        if v.is_finite() && v >= 0.0 {
+            Ok(v)
+        } else {
+            Err(self.err(
+                field,
+                format!("must be ≥ 0 {unit} and finite, got {v}").replace("  ", " "),
+            ))
+        }
+    }
+    fn vec3(&self, field: &str, v: Vec3) -> Result<Vector3<f64>, SceneError> {
+        for (i, c) in v.iter().enumerate() {
+            self.finite(&format!("{field}[{i}]"), *c)?;
+        }
+        Ok(Vector3::from(v))
+    }
+}
+
+fn check_dt(c: &Checker, field: &str, dt: f64, dt_crit: f64) -> Result<(), SceneError> {
+    c.positive(field, dt, "s")?;
+    if dt >= dt_crit {
+        return Err(c.err(
+            field,
+            format!(
+                "dt = {dt} s is not below the critical step {dt_crit:.6e} s; allowed range \
+                 0 < dt < {dt_crit:.6e} s ({CRITICAL_STEP_SAFETY_NOTE})"
+            ),
+        ));
+    }
+    Ok(())
+}
+
+fn steps_for(c: &Checker, duration: f64, dt: f64) -> Result<u64, SceneError> {
+    let n = (duration / dt).round();
+    if n > MAX_STEPS {
+        return Err(c.err(
+            "time.duration",
+            format!("duration/dt = {n:.3e} steps exceeds the limit of {MAX_STEPS:.0e}"),
+        ));
+    }
+    Ok(n.max(1.0) as u64)
+}
+
+pub(super) fn validate(f: SceneFile, path: &Path) -> Result<Setup, SceneError> {
+    let c = Checker { file: path };
+    if f.version != 1 {
+        return Err(c.err(
+            "version",
+            format!(
+                "unsupported scene version {}; this crossdem reads version 1",
+                f.version
+            ),
+        ));
+    }
+    if f.name.trim().is_empty() {
+        return Err(c.err("name", "must not be empty"));
+    }
+    let gravity = c.vec3("gravity", f.gravity)?;
+
+    // Materials.
+    let mut mat_index: HashMap<&str, usize> = HashMap::new();
+    let mut materials = Vec::new();
+    for (i, m) in f.materials.iter().enumerate() {
+        if mat_index.insert(m.name.as_str(), i).is_some() {
+            return Err(c.err(
+                format!("materials[{i}].name"),
+                format!("duplicate material name `{}`", m.name),
+            ));
+        }
+        if let Some(d) = m.density {
+            c.positive(&format!("materials[{i}].density"), d, "kg/m³")?;
+        }
+        materials.push(Material {
+            name: m.name.clone(),
+            density: m.density,
+        });
+    }
+    let find_mat = |field: String, name: &str| -> Result<usize, SceneError> {
+        mat_index.get(name).copied().ok_or_else(|| {
+            c.err(
+                field,
+                format!(
+                    "unknown material `{name}`; defined: {}",
+                    f.materials
+                        .iter()
+                        .map(|m| format!("`{}`", m.name))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            )
+        })
+    };
+
+    // Contact rules.
+    let nm = materials.len();
+    let mut rule_index = vec![vec![None; nm]; nm];
+    let mut rules = Vec::new();
+    for (i, r) in f.contacts.iter().enumerate() {
+        let p = format!("contacts[{i}]");
+        let a = find_mat(format!("{p}.between[0]"), &r.between[0])?;
+        let b = find_mat(format!("{p}.between[1]"), &r.between[1])?;
+        if rule_index[a][b].is_some() {
+            return Err(c.err(
+                format!("{p}.between"),
+                format!(
+                    "a rule between `{}` and `{}` is already defined; one rule per pair",
+                    r.between[0], r.between[1]
+                ),
+            ));
+        }
+        let kn = match r.normal {
+            NormalSpec::Linear { kn } => c.positive(&format!("{p}.normal.kn"), kn, "N/m")?,
+        };
+        let damping = match r.damping {
+            DampingSpec::None => Damping::None,
+            DampingSpec::Ratio { zeta } => {
+                let field = format!("{p}.damping.zeta");
+                if !(zeta.is_finite() && (0.0..1.0).contains(&zeta)) {
+                    return Err(c.err(
+                        field,
+                        format!(
+                            "damping ratio must be in [0, 1) (under-damped, the regime the \
+                             analytic solution and both reference engines cover), got {zeta}"
+                        ),
+                    ));
+                }
+                Damping::Ratio { zeta }
+            }
+            DampingSpec::Absolute { cn } => Damping::Absolute {
+                cn: c.non_negative(&format!("{p}.damping.cn"), cn, "N·s/m")?,
+            },
+        };
+        let tangential = match r.tangential {
+            TangentialSpec::None => None,
+            TangentialSpec::Spring { ks, cs, mu } => Some(Tangential {
+                ks: c.positive(&format!("{p}.tangential.ks"), ks, "N/m")?,
+                cs: c.non_negative(&format!("{p}.tangential.cs"), cs, "N·s/m")?,
+                mu: c.non_negative(&format!("{p}.tangential.mu"), mu, "")?,
+            }),
+        };
+        let rolling = match r.rolling {
+            RollingSpec::None => None,
+            RollingSpec::SpringSlider { kr, mu_r } => {
+                if let Some(kr) = kr {
+                    c.positive(&format!("{p}.rolling.kr"), kr, "N·m/rad")?;
+                } else if tangential.is_none() {
+                    return Err(c.err(
+                        format!("{p}.rolling.kr"),
+                        "k_r defaults to k_s·R*², but this rule has no tangential spring: give \
+                         kr > 0 explicitly or add a tangential slot",
+                    ));
+                }
+                Some(Rolling {
+                    kr,
+                    mu_r: c.non_negative(&format!("{p}.rolling.mu_r"), mu_r, "")?,
+                })
+            }
+        };
+        rule_index[a][b] = Some(rules.len());
+        rule_index[b][a] = Some(rules.len());
+        rules.push(ContactRule {
+            kn,
+            damping,
+            tangential,
+            rolling,
+            no_tension: r.no_tension,
+        });
+    }
+
+    // Spheres: the explicit list, then the grids.
+    let mut spheres = Vec::new();
+    let mut names: HashMap<String, usize> = HashMap::new();
+    let mass_of = |field: &str, mat: usize, radius: f64, mass: Option<f64>| match mass {
+        Some(m) => c.positive(&format!("{field}.mass"), m, "kg"),
+        None => match materials[mat].density {
+            Some(rho) => Ok(rho * 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3)),
+            None => Err(c.err(
+                format!("{field}.mass"),
+                format!(
+                    "material `{}` has no density, so the sphere needs an explicit mass > 0 kg",
+                    materials[mat].name
+                ),
+            )),
+        },
+    };
+    for (i, s) in f.spheres.iter().enumerate() {
+        let p = format!("spheres[{i}]");
+        let material = find_mat(format!("{p}.material"), &s.material)?;
+        let radius = c.positive(&format!("{p}.radius"), s.radius, "m")?;
+        let mass = mass_of(&p, material, radius, s.mass)?;
+        if let Some(n) = &s.name {
+            if names.insert(n.clone(), spheres.len()).is_some() {
+                return Err(c.err(format!("{p}.name"), format!("duplicate body name `{n}`")));
+            }
+        }
+        spheres.push(Sphere {
+            name: s.name.clone(),
+            material,
+            radius,
+            mass,
+            position: c.vec3(&format!("{p}.position"), s.position)?,
+            velocity: c.vec3(&format!("{p}.velocity"), s.velocity)?,
+            spin: c.vec3(&format!("{p}.spin"), s.spin)?,
+        });
+    }
+    for (i, g) in f.grids.iter().enumerate() {
+        let p = format!("grids[{i}]");
+        let material = find_mat(format!("{p}.material"), &g.material)?;
+        c.vec3(&format!("{p}.origin"), g.origin)?;
+        for (k, n) in g.counts.iter().enumerate() {
+            if *n == 0 {
+                return Err(c.err(format!("{p}.counts[{k}]"), "must be ≥ 1"));
+            }
+        }
+        c.positive(&format!("{p}.spacing"), g.spacing, "m")?;
+        let rmin = c.positive(&format!("{p}.radius_min"), g.radius_min, "m")?;
+        let rmax = c.positive(&format!("{p}.radius_max"), g.radius_max, "m")?;
+        if rmax < rmin {
+            return Err(c.err(
+                format!("{p}.radius_max"),
+                format!("must be ≥ radius_min = {rmin} m, got {rmax}"),
+            ));
+        }
+        if 2.0 * rmax > g.spacing {
+            return Err(c.err(
+                format!("{p}.spacing"),
+                format!(
+                    "spacing {} m is below the largest diameter {} m: neighbours could overlap; \
+                     allowed spacing ≥ 2·radius_max",
+                    g.spacing,
+                    2.0 * rmax
+                ),
+            ));
+        }
+        let velocity = c.vec3(&format!("{p}.velocity"), g.velocity)?;
+        if spheres.len() + g.counts.iter().product::<usize>() > u32::MAX as usize / 2 {
+            return Err(c.err(format!("{p}.counts"), "too many spheres for one scene"));
+        }
+        for (pos, radius) in grid::generate(g) {
+            spheres.push(Sphere {
+                name: None,
+                material,
+                radius,
+                mass: mass_of(&p, material, radius, None)?,
+                position: Vector3::from(pos),
+                velocity,
+                spin: Vector3::zeros(),
+            });
+        }
+    }
+
+    // Planes.
+    let mut planes: Vec<Plane> = Vec::new();
+    for (i, pl) in f.planes.iter().enumerate() {
+        let p = format!("planes[{i}]");
+        if planes.iter().any(|q| q.name == pl.name) {
+            return Err(c.err(
+                format!("{p}.name"),
+                format!("duplicate plane name `{}`", pl.name),
+            ));
+        }
+        let material = find_mat(format!("{p}.material"), &pl.material)?;
+        let normal = c.vec3(&format!("{p}.normal"), pl.normal)?;
+        let len = normal.norm();
+        if len <= 1e-12 || !len.is_finite() {
+            return Err(c.err(
+                format!("{p}.normal"),
+                "must be a non-zero vector (it is normalised; its direction is the side spheres live on)",
+            ));
+        }
+        planes.push(Plane {
+            name: pl.name.clone(),
+            material,
+            point: c.vec3(&format!("{p}.point"), pl.point)?,
+            normal: normal / len,
+        });
+    }
+
+    // Every pair of materials that can touch needs a rule: checked here so that no contact is
+    // silently ignored mid-run (YADE's missing-functor trap).
+    let mut used = vec![false; nm];
+    for s in &spheres {
+        used[s.material] = true;
+    }
+    let mut lightest = vec![(f64::INFINITY, f64::INFINITY); nm]; // two lightest masses
+    let mut count = vec![0usize; nm];
+    for s in &spheres {
+        count[s.material] += 1;
+        let l = &mut lightest[s.material];
+        if s.mass < l.0 {
+            l.1 = l.0;
+            l.0 = s.mass;
+        } else if s.mass < l.1 {
+            l.1 = s.mass;
+        }
+    }
+    let mut dt_crit = f64::INFINITY;
+    let mut contact_duration = f64::INFINITY;
+    let mut consider = |rule: &ContactRule, m_eff: f64, r_star: f64, r_sphere: f64| {
+        // Normal mode ω² = k_n/m*; tangential mode with rotation: 1/m_t = 1/m* + R²/I* with
+        // I = 2/5·m·R², i.e. m_t = 2/7·m*; rolling ω² = k_r/(2/5·m*·R²) for k_r = k_s·R*².
+        let mut omega2: f64 = rule.kn / m_eff;
+        if let Some(t) = rule.tangential {
+            omega2 = omega2.max(t.ks / (2.0 / 7.0 * m_eff));
+        }
+        if let Some(r) = rule.rolling {
+            let kr =
+                r.kr.unwrap_or_else(|| rule.tangential.map_or(0.0, |t| t.ks) * r_star * r_star);
+            omega2 = omega2.max(kr / (0.4 * m_eff * r_sphere * r_sphere));
+        }
+        dt_crit = dt_crit.min(2.0 / omega2.sqrt());
+        contact_duration = contact_duration.min(std::f64::consts::PI * (m_eff / rule.kn).sqrt());
+    };
+    let min_radius = |mat: usize| {
+        spheres
+            .iter()
+            .filter(|s| s.material == mat)
+            .map(|s| s.radius)
+            .fold(f64::INFINITY, f64::min)
+    };
+    for a in 0..nm {
+        for b in a..nm {
+            if !used[a] || !used[b] || (a == b && count[a] < 2) {
+                continue;
+            }
+            let rule = rule_index[a][b].map(|i| &rules[i]).ok_or_else(|| {
+                c.err(
+                    "contacts",
+                    format!(
+                        "no contact rule between materials `{}` and `{}` (sphere–sphere); add a \
+                         [[contacts]] entry with between = [\"{}\", \"{}\"]",
+                        materials[a].name, materials[b].name, materials[a].name, materials[b].name
+                    ),
+                )
+            })?;
+            let (ma, mb) = if a == b {
+                lightest[a]
+            } else {
+                (lightest[a].0, lightest[b].0)
+            };
+            let r = min_radius(a).min(min_radius(b));
+            consider(rule, reduced_mass(ma, Some(mb)), 0.5 * r, r);
+        }
+    }
+    for (i, pl) in planes.iter().enumerate() {
+        for a in 0..nm {
+            if !used[a] {
+                continue;
+            }
+            let rule = rule_index[a][pl.material]
+                .map(|k| &rules[k])
+                .ok_or_else(|| {
+                    c.err(
+                        format!("planes[{i}].material"),
+                        format!(
+                            "no contact rule between materials `{}` and `{}` (sphere–plane `{}`); \
+                             add a [[contacts]] entry with between = [\"{}\", \"{}\"]",
+                            materials[a].name,
+                            materials[pl.material].name,
+                            pl.name,
+                            materials[a].name,
+                            materials[pl.material].name
+                        ),
+                    )
+                })?;
+            consider(rule, lightest[a].0, min_radius(a), min_radius(a));
+        }
+    }
+
+    // Initial overlaps beyond the tolerance.
+    let tol = f.checks.initial_overlap_tolerance;
+    if !(tol.is_finite() && (0.0..0.5).contains(&tol)) {
+        return Err(c.err(
+            "checks.initial_overlap_tolerance",
+            format!("must be in [0, 0.5) (a fraction of the smaller radius), got {tol}"),
+        ));
+    }
+    let positions: Vec<Vector3<f64>> = spheres.iter().map(|s| s.position).collect();
+    let radii: Vec<f64> = spheres.iter().map(|s| s.radius).collect();
+    for (i, j) in crate::dem::broad::overlapping_pairs(&positions, &radii) {
+        let d = (positions[j] - positions[i]).norm();
+        let delta = radii[i] + radii[j] - d;
+        let rmin = radii[i].min(radii[j]);
+        if delta > tol * rmin {
+            return Err(c.err(
+                sphere_field(&f, i),
+                format!(
+                    "sphere {i} overlaps sphere {j} by {delta:.6e} m ({:.3e} of the smaller \
+                     radius) at t = 0; allowed up to checks.initial_overlap_tolerance = {tol}",
+                    delta / rmin
+                ),
+            ));
+        }
+    }
+    for pl in &planes {
+        for (i, s) in spheres.iter().enumerate() {
+            let delta = s.radius - (s.position - pl.point).dot(&pl.normal);
+            if delta > tol * s.radius {
+                return Err(c.err(
+                    sphere_field(&f, i),
+                    format!(
+                        "sphere {i} penetrates plane `{}` by {delta:.6e} m at t = 0; allowed up \
+                         to checks.initial_overlap_tolerance = {tol} of its radius",
+                        pl.name
+                    ),
+                ));
+            }
+        }
+    }
+
+    // Time.
+    let (dt, dt_field) = match (f.time.dt, f.time.dt_fraction) {
+        (Some(dt), None) => (dt, "time.dt"),
+        (None, Some(frac)) => {
+            if !(frac.is_finite() && frac > 0.0 && frac < 1.0) {
+                return Err(c.err(
+                    "time.dt_fraction",
+                    format!("must be in (0, 1), a fraction of the critical step; got {frac}"),
+                ));
+            }
+            if !dt_crit.is_finite() {
+                return Err(c.err(
+                    "time.dt_fraction",
+                    "no contact can form in this scene, so there is no critical step; give time.dt",
+                ));
+            }
+            (frac * dt_crit, "time.dt_fraction")
+        }
+        _ => {
+            return Err(c.err(
+                "time",
+                "give exactly one of `dt` (s) and `dt_fraction` (of the critical step)",
+            ))
+        }
+    };
+    check_dt(&c, dt_field, dt, dt_crit)?;
+    c.positive("time.duration", f.time.duration, "s")?;
+    let steps = steps_for(&c, f.time.duration, dt)?;
+
+    // Output.
+    if f.output.every == 0 {
+        return Err(c.err("output.every", "must be ≥ 1 step"));
+    }
+    let mut track = Vec::new();
+    for (i, t) in f.output.track.iter().enumerate() {
+        let body = names.get(&t.body).copied().ok_or_else(|| {
+            c.err(
+                format!("output.track[{i}].body"),
+                format!("no sphere is named `{}`", t.body),
+            )
+        })?;
+        if t.fields.is_empty() {
+            return Err(c.err(
+                format!("output.track[{i}].fields"),
+                "must list at least one of x, y, z, vx, vy, vz, wx, wy, wz",
+            ));
+        }
+        track.push(Track {
+            body,
+            name: t.body.clone(),
+            fields: t.fields.clone(),
+        });
+    }
+    let summary = match &f.summary {
+        None => None,
+        Some(SummarySpec::Drop { body, plane }) => {
+            let b = names
+                .get(body)
+                .copied()
+                .ok_or_else(|| c.err("summary.body", format!("no sphere is named `{body}`")))?;
+            if !planes.iter().any(|p| &p.name == plane) {
+                return Err(c.err("summary.plane", format!("no plane is named `{plane}`")));
+            }
+            let tr = track.iter().find(|t| t.body == b);
+            if !tr.is_some_and(|t| t.fields.contains(&Field::Z) && t.fields.contains(&Field::Vz)) {
+                return Err(c.err(
+                    "summary.body",
+                    format!("a drop summary needs `{body}` tracked with fields z and vz in output.track"),
+                ));
+            }
+            Some(ResolvedSummary::Drop {
+                body: body.clone(),
+                plane: plane.clone(),
+                radius: spheres[b].radius,
+            })
+        }
+        Some(SummarySpec::Stack { body }) => {
+            let b = names
+                .get(body)
+                .copied()
+                .ok_or_else(|| c.err("summary.body", format!("no sphere is named `{body}`")))?;
+            if !track
+                .iter()
+                .any(|t| t.body == b && t.fields.contains(&Field::Z))
+            {
+                return Err(c.err(
+                    "summary.body",
+                    format!("a stack summary needs `{body}` tracked with field z in output.track"),
+                ));
+            }
+            Some(ResolvedSummary::Stack { body: body.clone() })
+        }
+    };
+
+    for (i, t) in f.tolerances.iter().enumerate() {
+        let p = format!("tolerances[{i}]");
+        if t.reason.trim().is_empty() {
+            return Err(c.err(
+                format!("{p}.reason"),
+                "every tolerance needs a written reason",
+            ));
+        }
+        for (k, v) in [("abs", t.abs), ("rel", t.rel), ("max", t.max)] {
+            if let Some(v) = v {
+                c.non_negative(&format!("{p}.{k}"), v, "")?;
+            }
+        }
+        match (&t.against, t.max) {
+            (None, Some(_)) => {}
+            (Some(a), None) => {
+                if !KNOWN_ENGINES.contains(&a.as_str()) {
+                    return Err(c.err(
+                        format!("{p}.against"),
+                        format!("unknown engine `{a}`; one of {}", KNOWN_ENGINES.join(", ")),
+                    ));
+                }
+                if t.abs.is_none() && t.rel.is_none() {
+                    return Err(c.err(format!("{p}.abs"), "a comparison needs `abs` and/or `rel`"));
+                }
+            }
+            _ => {
+                return Err(c.err(
+                    p.to_string(),
+                    "give either `max` (a bound on the metric) or `against` with `abs`/`rel`",
+                ))
+            }
+        }
+    }
+
+    Ok(Setup {
+        name: f.name.clone(),
+        description: f.description.clone(),
+        source: path.to_path_buf(),
+        gravity,
+        dt,
+        steps,
+        dt_critical: dt_crit,
+        contact_duration,
+        output_every: f.output.every,
+        conventions: f.conventions,
+        materials,
+        rules,
+        rule_index,
+        spheres,
+        planes,
+        track,
+        summary,
+        file: f,
+    })
+}
+
+/// The field path of sphere `i`: explicit spheres come first, then grid members.
+fn sphere_field(f: &SceneFile, i: usize) -> String {
+    if i < f.spheres.len() {
+        return format!("spheres[{i}].position");
+    }
+    let mut k = i - f.spheres.len();
+    for (g, grid) in f.grids.iter().enumerate() {
+        let n: usize = grid.counts.iter().product();
+        if k < n {
+            return format!("grids[{g}] (member {k})");
+        }
+        k -= n;
+    }
+    "spheres".into()
+}

@@ -1,0 +1,201 @@
+//! Scalar metrics from a trace: one function for every engine, so that the core, the analytic
+//! solution and (later) YADE and LIGGGHTS are measured the same way.
+//!
+//! Event times are interpolated between samples, never rounded to a step: a contact starts where
+//! z crosses R (linear in z, the ball is in free flight on one side); it ends where the contact
+//! force, extrapolated linearly from its last two positive samples, reaches zero (the clamped and
+//! the elastic case), or where z crosses R when the last sample is in tension (no clamp).
+//! Approach and separation speeds are extrapolated from the two nearest free-flight samples,
+//! where the velocity is exactly linear in time.
+
+use crate::scene::ResolvedSummary;
+use crate::trace::Trace;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// Speed below which a ball counts as at rest (CASES.md: 1 mm/s).
+pub const REST_SPEED: f64 = 1e-3;
+
+/// Run information recorded with every summary.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunInfo {
+    pub engine: String,
+    pub case: String,
+    pub dt: f64,
+    pub dt_over_critical: f64,
+    pub dt_over_contact_duration: f64,
+    pub steps: u64,
+    pub particles: usize,
+    pub threads: usize,
+    pub wall_time_s: f64,
+    pub particle_steps_per_s: f64,
+}
+
+pub type Metrics = BTreeMap<String, Option<f64>>;
+
+/// The file `summary.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    /// Schema identifier; bumped when a field changes meaning.
+    pub schema: String,
+    pub run: RunInfo,
+    pub metrics: Metrics,
+    /// Exact values, for the analytic engine only.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub exact: BTreeMap<String, f64>,
+}
+
+pub const SCHEMA: &str = "crossdem.summary/1";
+
+/// Vertex of the parabola through (−h, y0), (0, y1), (h, y2): (offset, value).
+fn vertex(y0: f64, y1: f64, y2: f64, h: f64) -> (f64, f64) {
+    let curv = y0 - 2.0 * y1 + y2;
+    if curv == 0.0 {
+        return (0.0, y1);
+    }
+    (
+        h * (y0 - y2) / (2.0 * curv),
+        y1 - (y0 - y2).powi(2) / (8.0 * curv),
+    )
+}
+
+/// Refined extremum around sample i (max if `max`), falling back to the sample at the ends.
+fn extremum(t: &[f64], y: &[f64], i: usize, lo: usize, hi: usize) -> (f64, f64) {
+    if i > lo && i < hi {
+        let h = t[i + 1] - t[i];
+        let (dt, v) = vertex(y[i - 1], y[i], y[i + 1], h);
+        (t[i] + dt, v)
+    } else {
+        (t[i], y[i])
+    }
+}
+
+fn max_rel_dev(e: &[f64]) -> Option<f64> {
+    let e0 = *e.first()?;
+    let scale = e0.abs().max(f64::MIN_POSITIVE);
+    Some(e.iter().map(|x| (x - e0).abs()).fold(0.0, f64::max) / scale)
+}
+
+fn lerp_at(t: &[f64], y: &[f64], i: usize, j: usize, at: f64) -> f64 {
+    y[i] + (y[j] - y[i]) / (t[j] - t[i]) * (at - t[i])
+}
+
+pub fn summarize(trace: &Trace, spec: Option<&ResolvedSummary>, dt: f64) -> Metrics {
+    let mut m = Metrics::new();
+    if let Some(e) = trace.get("e_total") {
+        m.insert("energy_max_rel_dev".into(), max_rel_dev(e));
+    }
+    match spec {
+        None => {}
+        Some(ResolvedSummary::Stack { body }) => {
+            if let Some(e) = trace.get("e_total") {
+                m.insert("e0".into(), e.first().copied());
+            }
+            if let Some(z) = trace.get(&format!("{body}.z")) {
+                m.insert("top_z_min".into(), z.iter().cloned().reduce(f64::min));
+                m.insert("top_z_max".into(), z.iter().cloned().reduce(f64::max));
+            }
+        }
+        Some(ResolvedSummary::Drop {
+            body,
+            plane,
+            radius,
+        }) => drop_metrics(trace, body, plane, *radius, dt, &mut m),
+    }
+    m
+}
+
+fn drop_metrics(trace: &Trace, body: &str, plane: &str, r: f64, dt: f64, m: &mut Metrics) {
+    let t = trace.time();
+    let (Some(z), Some(vz), Some(f)) = (
+        trace.get(&format!("{body}.z")),
+        trace.get(&format!("{body}.vz")),
+        trace.get(&format!("{plane}.fn")),
+    ) else {
+        return;
+    };
+    let n = t.len();
+    // Contact intervals: maximal runs of samples with a non-zero force.
+    let mut contacts = Vec::new();
+    let mut i = 0;
+    while i < n {
+        if f[i] != 0.0 {
+            let s = i;
+            while i + 1 < n && f[i + 1] != 0.0 {
+                i += 1;
+            }
+            contacts.push((s, i));
+        }
+        i += 1;
+    }
+    for (k, &(s, e)) in contacts.iter().take(2).enumerate() {
+        let num = k + 1;
+        // Needs two free-flight samples on each side.
+        if s < 2 || e + 2 >= n {
+            continue;
+        }
+        let frac = ((z[s - 1] - r) / (z[s - 1] - z[s])).clamp(0.0, 1.0);
+        let t_start = t[s - 1] + frac * (t[s] - t[s - 1]);
+        let t_end = if f[e] > 0.0 && e > s && f[e - 1] > f[e] {
+            (t[e] + f[e] * (t[e] - t[e - 1]) / (f[e - 1] - f[e])).clamp(t[e], t[e + 1])
+        } else {
+            let frac = ((r - z[e]) / (z[e + 1] - z[e])).clamp(0.0, 1.0);
+            t[e] + frac * (t[e + 1] - t[e])
+        };
+        let v_in = lerp_at(t, vz, s - 2, s - 1, t_start);
+        let v_out = lerp_at(t, vz, e + 1, e + 2, t_end);
+        m.insert(format!("contact_start_{num}"), Some(t_start));
+        m.insert(format!("contact_end_{num}"), Some(t_end));
+        m.insert(format!("contact_duration_{num}"), Some(t_end - t_start));
+        m.insert(format!("restitution_{num}"), Some(-v_out / v_in));
+        if num == 1 {
+            let imin = (s..=e).min_by(|&a, &b| z[a].total_cmp(&z[b])).unwrap_or(s);
+            let (_, zmin) = extremum(t, z, imin, s, e);
+            m.insert("max_overlap_1".into(), Some(r - zmin));
+            let imax = (s..=e).max_by(|&a, &b| f[a].total_cmp(&f[b])).unwrap_or(s);
+            let (_, fmax) = extremum(t, f, imax, s, e);
+            m.insert("peak_force_1".into(), Some(fmax));
+        }
+        // Apex of the flight that follows.
+        let next = contacts.get(k + 1).map_or(n - 1, |c| c.0 - 1);
+        if next > e + 2 {
+            let imax = (e + 1..=next)
+                .max_by(|&a, &b| z[a].total_cmp(&z[b]))
+                .unwrap_or(e + 1);
+            if imax > e + 1 && imax < next {
+                let (ta, za) = extremum(t, z, imax, e + 1, next);
+                m.insert(format!("apex_{num}"), Some(za));
+                m.insert(format!("apex_time_{num}"), Some(ta));
+            }
+        }
+    }
+    for key in [
+        "contact_duration_1",
+        "restitution_1",
+        "restitution_2",
+        "apex_1",
+        "apex_2",
+        "max_overlap_1",
+        "peak_force_1",
+    ] {
+        m.entry(key.into()).or_insert(None);
+    }
+    m.insert("rest_z".into(), z.last().copied());
+    // Rest: the first sample after which the speed never again reaches REST_SPEED.
+    let speed = |i: usize| {
+        let mut s2 = vz[i] * vz[i];
+        for c in ["vx", "vy"] {
+            if let Some(v) = trace.get(&format!("{body}.{c}")) {
+                s2 += v[i] * v[i];
+            }
+        }
+        s2.sqrt()
+    };
+    let last_moving = (0..n).rev().find(|&i| speed(i) >= REST_SPEED);
+    let rest = match last_moving {
+        None => Some(0),
+        Some(i) if i + 1 < n => Some(i + 1),
+        Some(_) => None,
+    };
+    m.insert("steps_to_rest".into(), rest.map(|i| (t[i] / dt).round()));
+}

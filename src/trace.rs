@@ -1,0 +1,155 @@
+//! The common currency of all engines: a time series of named quantities with units.
+//!
+//! On disk it is a CSV whose header cells read `name [unit]`, `t [s]` first, values written with
+//! Rust's shortest round-trip formatting (every f64 is read back bit for bit).
+
+use crate::error::{Error, Result};
+use std::io::Write;
+use std::path::Path;
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Series {
+    pub name: String,
+    pub unit: String,
+    pub values: Vec<f64>,
+}
+
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Trace {
+    pub series: Vec<Series>,
+}
+
+impl Trace {
+    pub fn new(columns: &[(String, String)]) -> Trace {
+        Trace {
+            series: columns
+                .iter()
+                .map(|(n, u)| Series {
+                    name: n.clone(),
+                    unit: u.clone(),
+                    values: Vec::new(),
+                })
+                .collect(),
+        }
+    }
+
+    pub fn push_row(&mut self, row: &[f64]) {
+        debug_assert_eq!(row.len(), self.series.len());
+        for (s, v) in self.series.iter_mut().zip(row) {
+            s.values.push(*v);
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.series.first().map_or(0, |s| s.values.len())
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    pub fn get(&self, name: &str) -> Option<&[f64]> {
+        self.series
+            .iter()
+            .find(|s| s.name == name)
+            .map(|s| s.values.as_slice())
+    }
+
+    pub fn time(&self) -> &[f64] {
+        self.get("t").unwrap_or(&[])
+    }
+
+    pub fn names(&self) -> Vec<&str> {
+        self.series.iter().map(|s| s.name.as_str()).collect()
+    }
+
+    /// Writes the CSV to a temporary file beside `path`, then renames it into place, so a
+    /// reader never sees a half-written trace.
+    pub fn write_csv(&self, path: &Path) -> Result<()> {
+        let mut buf = Vec::with_capacity(self.len() * self.series.len() * 20);
+        let header: Vec<String> = self
+            .series
+            .iter()
+            .map(|s| format!("{} [{}]", s.name, s.unit))
+            .collect();
+        writeln!(buf, "{}", header.join(",")).expect("writing to memory");
+        let mut line = String::new();
+        for i in 0..self.len() {
+            line.clear();
+            for (k, s) in self.series.iter().enumerate() {
+                if k > 0 {
+                    line.push(',');
+                }
+                use std::fmt::Write as _;
+                write!(line, "{}", s.values[i]).expect("writing to a String");
+            }
+            line.push('\n');
+            buf.extend_from_slice(line.as_bytes());
+        }
+        write_atomic(path, &buf)
+    }
+
+    pub fn read_csv(path: &Path) -> Result<Trace> {
+        let err = |message: String| Error::Trace {
+            path: path.to_path_buf(),
+            message,
+        };
+        let mut rdr = csv::ReaderBuilder::new()
+            .has_headers(true)
+            .from_path(path)
+            .map_err(|e| err(format!("cannot open: {e}")))?;
+        let headers = rdr
+            .headers()
+            .map_err(|e| err(format!("unreadable header: {e}")))?
+            .clone();
+        let mut columns = Vec::new();
+        for h in headers.iter() {
+            let (name, unit) = match h.trim().strip_suffix(']').and_then(|s| s.split_once(" [")) {
+                Some((n, u)) => (n.to_string(), u.to_string()),
+                None => return Err(err(format!("header cell `{h}` is not `name [unit]`"))),
+            };
+            columns.push((name, unit));
+        }
+        if columns.first().map(|c| c.0.as_str()) != Some("t") {
+            return Err(err("the first column must be `t [s]`".into()));
+        }
+        let mut trace = Trace::new(&columns);
+        let mut row = vec![0.0; columns.len()];
+        for (line, rec) in rdr.records().enumerate() {
+            let rec = rec.map_err(|e| err(format!("row {}: {e}", line + 2)))?;
+            if rec.len() != columns.len() {
+                return Err(err(format!(
+                    "row {} has {} cells, the header {}",
+                    line + 2,
+                    rec.len(),
+                    columns.len()
+                )));
+            }
+            for (k, cell) in rec.iter().enumerate() {
+                row[k] = cell.trim().parse().map_err(|_| {
+                    err(format!(
+                        "row {}, column `{}`: `{cell}` is not a number",
+                        line + 2,
+                        columns[k].0
+                    ))
+                })?;
+            }
+            trace.push_row(&row);
+        }
+        Ok(trace)
+    }
+}
+
+/// Writes bytes to `path` through a temporary file in the same directory and a rename.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let mut tmp = tempfile::NamedTempFile::new_in(dir).map_err(|e| Error::io(dir, e))?;
+    tmp.write_all(bytes).map_err(|e| Error::io(path, e))?;
+    tmp.as_file().sync_all().map_err(|e| Error::io(path, e))?;
+    tmp.persist(path).map_err(|e| Error::io(path, e.error))?;
+    Ok(())
+}

@@ -153,3 +153,31 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     tmp.persist(path).map_err(|e| Error::io(path, e.error))?;
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn csv_round_trips_every_bit() {
+        let mut t = Trace::new(&[("t".into(), "s".into()), ("ball.z".into(), "m".into())]);
+        t.push_row(&[0.0, 0.75]);
+        t.push_row(&[1e-4, 0.1 + 0.2]);
+        t.push_row(&[2e-4, -1.234_567_890_123_456_7e-300]);
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("t.csv");
+        t.write_csv(&p).unwrap();
+        assert_eq!(Trace::read_csv(&p).unwrap(), t);
+    }
+
+    #[test]
+    fn garbled_csv_is_an_error_naming_row_and_column() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("t.csv");
+        std::fs::write(&p, "t [s],z [m]\n0,1\n1e-4,abc\n").unwrap();
+        let e = Trace::read_csv(&p).unwrap_err().to_string();
+        assert!(e.contains("row 3") && e.contains("`z`"), "{e}");
+        std::fs::write(&p, "time,z [m]\n0,1\n").unwrap();
+        assert!(Trace::read_csv(&p).is_err());
+    }
+}

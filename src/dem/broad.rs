@@ -146,3 +146,49 @@ pub fn overlapping_pairs(pos: &[Vector3<f64>], radius: &[f64]) -> Vec<(usize, us
         .map(|(i, j)| (i as usize, j as usize))
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::SplitMix64;
+
+    /// The cell list finds exactly the pairs a brute-force double loop finds.
+    #[test]
+    fn cell_list_matches_brute_force() {
+        let mut rng = SplitMix64::new(3);
+        for n in [0, 1, 2, 50, 1500] {
+            let pos: Vec<Vector3<f64>> = (0..n)
+                .map(|_| Vector3::new(rng.next_f64(), rng.next_f64(), rng.next_f64()) * 6.0)
+                .collect();
+            let radius: Vec<f64> = (0..n).map(|_| 0.1 + 0.3 * rng.next_f64()).collect();
+            let mut fast = Vec::new();
+            touching_pairs(&pos, &radius, &mut fast);
+            let mut slow = Vec::new();
+            for i in 0..n {
+                for j in i + 1..n {
+                    let r = radius[i] + radius[j];
+                    if (pos[j] - pos[i]).norm_squared() < r * r {
+                        slow.push((i as u32, j as u32));
+                    }
+                }
+            }
+            assert_eq!(fast, slow, "n = {n}");
+        }
+    }
+
+    /// A sphere far away must not blow up the grid (the cells grow instead).
+    #[test]
+    fn a_far_outlier_keeps_the_grid_small() {
+        let pos = vec![
+            Vector3::zeros(),
+            Vector3::new(0.5, 0.0, 0.0),
+            Vector3::new(1e9, 1e9, 1e9),
+        ];
+        let radius = vec![0.3; 3];
+        let g = CellGrid::build(&pos, &radius);
+        assert!(g.start.len() <= 8 * 3 + 64 + 1);
+        let mut out = Vec::new();
+        touching_pairs(&pos, &radius, &mut out);
+        assert_eq!(out, vec![(0, 1)]);
+    }
+}

@@ -31,6 +31,11 @@ pub fn parse(text: &str, path: &Path) -> Result<Setup, SceneError> {
     validate::validate(file, path)
 }
 
+/// Validates an already parsed (possibly programmatically modified) scene.
+pub fn validate(file: SceneFile, path: &Path) -> Result<Setup, SceneError> {
+    validate::validate(file, path)
+}
+
 /// Parses without validating (used by generators that need the raw structure).
 pub fn parse_file(text: &str, path: &Path) -> Result<SceneFile, SceneError> {
     let de = toml::Deserializer::new(text);

@@ -1,0 +1,164 @@
+//! The `crossdem` binary: commands, outputs and exit codes (0 ok, 1 out of tolerance, 2 error).
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn crossdem(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_crossdem"))
+        .args(args)
+        .output()
+        .expect("binary runs")
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+#[test]
+fn cases_lists_the_canonical_cases() {
+    let o = crossdem(&["cases"]);
+    assert!(o.status.success());
+    let t = text(&o);
+    for c in ["stack9", "drop-elastic", "drop-damped"] {
+        assert!(t.contains(c), "{t}");
+    }
+}
+
+#[test]
+fn run_writes_trace_and_summary_with_the_documented_fields() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().to_str().unwrap();
+    let o = crossdem(&["run", "drop-damped", "--out", out, "--quiet"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let csv = std::fs::read_to_string(dir.path().join("crossdem/trace.csv")).unwrap();
+    let header = csv.lines().next().unwrap();
+    assert!(
+        header.starts_with("t [s],ball.z [m],ball.vz [m/s],floor.fn [N]"),
+        "{header}"
+    );
+    assert!(header.contains("e_diss_normal [J]") && header.ends_with("e_total [J]"));
+    let json: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("crossdem/summary.json")).unwrap(),
+    )
+    .unwrap();
+    for k in [
+        "contact_duration_1",
+        "restitution_1",
+        "restitution_2",
+        "apex_1",
+        "apex_2",
+        "max_overlap_1",
+        "peak_force_1",
+        "rest_z",
+        "steps_to_rest",
+        "energy_max_rel_dev",
+    ] {
+        assert!(
+            json["metrics"][k].is_number(),
+            "metric {k}: {}",
+            json["metrics"]
+        );
+    }
+    for k in [
+        "dt",
+        "dt_over_critical",
+        "dt_over_contact_duration",
+        "steps",
+        "wall_time_s",
+        "particle_steps_per_s",
+    ] {
+        assert!(json["run"][k].is_number(), "run.{k}");
+    }
+    assert_eq!(json["schema"], "crossdem.summary/1");
+}
+
+#[test]
+fn analytic_prefix_writes_the_exact_solution_in_the_same_format() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().to_str().unwrap();
+    let o = crossdem(&["run", "analytic:drop-damped", "--out", out]);
+    assert!(o.status.success(), "{}", text(&o));
+    let a = std::fs::read_to_string(dir.path().join("analytic/trace.csv")).unwrap();
+    let o = crossdem(&["run", "drop-damped", "--out", out, "-q"]);
+    assert!(o.status.success());
+    let c = std::fs::read_to_string(dir.path().join("crossdem/trace.csv")).unwrap();
+    assert_eq!(a.lines().next(), c.lines().next(), "same columns");
+    assert_eq!(a.lines().count(), c.lines().count(), "same rows");
+    let json: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.path().join("analytic/summary.json")).unwrap(),
+    )
+    .unwrap();
+    assert!(json["exact"]["restitution_1"].is_number());
+}
+
+#[test]
+fn errors_exit_2_with_a_message_naming_what_is_wrong() {
+    let o = crossdem(&["run", "no-such-case"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        text(&o).contains("unknown case `no-such-case`"),
+        "{}",
+        text(&o)
+    );
+
+    let o = crossdem(&["run", "drop-damped", "--dt", "0.1", "--out", "target/never"]);
+    assert_eq!(o.status.code(), Some(2));
+    let t = text(&o);
+    assert!(t.contains("--dt") && t.contains("critical step"), "{t}");
+
+    let o = crossdem(&["run", "analytic:stack9"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).contains("exact drop solution"), "{}", text(&o));
+
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, "version = 1\nname = \"x\"\nbogus = 3\n").unwrap();
+    let o = crossdem(&["run", bad.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let t = text(&o);
+    assert!(t.contains("bad.toml") && t.contains("bogus"), "{t}");
+}
+
+#[test]
+fn an_unwritable_output_is_an_error_and_leaves_nothing_half_written() {
+    let dir = tempfile::tempdir().unwrap();
+    // `out/crossdem` is a file, so the trace cannot be written below it.
+    std::fs::write(dir.path().join("crossdem"), "in the way").unwrap();
+    let o = crossdem(&[
+        "run",
+        "drop-elastic",
+        "-q",
+        "--out",
+        dir.path().to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
+    assert_eq!(left.len(), 1, "stray files: {left:?}");
+}
+
+#[test]
+fn verify_exits_0_when_within_tolerance_and_1_when_not() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("v");
+    let o = crossdem(&["verify", "drop-damped", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert!(out.join("verify.json").exists());
+
+    // The same case with a tolerance no first-order scheme can meet.
+    let case = std::fs::read_to_string(Path::new("cases/drop-damped.toml")).unwrap();
+    let strict = case.replacen("abs = 3e-4", "abs = 1e-9", 1);
+    let path = dir.path().join("strict.toml");
+    std::fs::write(&path, strict).unwrap();
+    let o = crossdem(&[
+        "verify",
+        path.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(text(&o).contains("FAIL"));
+}

@@ -325,24 +325,41 @@ pub(super) fn validate(f: SceneFile, path: &Path) -> Result<Setup, SceneError> {
     // Spheres: the explicit list, then the grids.
     let mut spheres = Vec::new();
     let mut names: HashMap<String, usize> = HashMap::new();
-    let mass_of = |field: &str, mat: usize, radius: f64, mass: Option<f64>| match mass {
-        Some(m) => c.positive(&format!("{field}.mass"), m, "kg"),
-        None => match materials[mat].density {
-            Some(rho) => Ok(rho * 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3)),
-            None => Err(c.err(
-                format!("{field}.mass"),
-                format!(
-                    "material `{}` has no density, so the sphere needs an explicit mass > 0 kg",
-                    materials[mat].name
-                ),
-            )),
-        },
-    };
+    // `radius_field` is blamed when ρ·4/3·π·r³ over- or underflows (a finite positive density and
+    // radius do not make a representable mass: r = 1e110 m gives ∞, r = 1e-120 m gives 0).
+    let mass_of =
+        |field: &str, radius_field: &str, mat: usize, radius: f64, mass: Option<f64>| match mass {
+            Some(m) => c.positive(&format!("{field}.mass"), m, "kg"),
+            None => match materials[mat].density {
+                Some(rho) => {
+                    let m = rho * 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3);
+                    if m.is_finite() && m > 0.0 {
+                        Ok(m)
+                    } else {
+                        Err(c.err(
+                            radius_field,
+                            format!(
+                            "the mass ρ·4/3·π·r³ = {m} kg (ρ = {rho} kg/m³, r = {radius} m) is not \
+                             a finite number > 0 kg; choose a radius and density whose mass is \
+                             representable"
+                        ),
+                        ))
+                    }
+                }
+                None => Err(c.err(
+                    format!("{field}.mass"),
+                    format!(
+                        "material `{}` has no density, so the sphere needs an explicit mass > 0 kg",
+                        materials[mat].name
+                    ),
+                )),
+            },
+        };
     for (i, s) in f.spheres.iter().enumerate() {
         let p = format!("spheres[{i}]");
         let material = find_mat(format!("{p}.material"), &s.material)?;
         let radius = c.positive(&format!("{p}.radius"), s.radius, "m")?;
-        let mass = mass_of(&p, material, radius, s.mass)?;
+        let mass = mass_of(&p, &format!("{p}.radius"), material, radius, s.mass)?;
         if let Some(n) = &s.name {
             if names.insert(n.clone(), spheres.len()).is_some() {
                 return Err(c.err(format!("{p}.name"), format!("duplicate body name `{n}`")));
@@ -367,6 +384,24 @@ pub(super) fn validate(f: SceneFile, path: &Path) -> Result<Setup, SceneError> {
                 return Err(c.err(format!("{p}.counts[{k}]"), "must be ≥ 1"));
             }
         }
+        // Checked before anything is allocated: the product can overflow, and a wrapped product
+        // would pass a plain comparison.
+        let limit = u32::MAX as usize / 2;
+        let total = g
+            .counts
+            .iter()
+            .try_fold(1usize, |acc, n| acc.checked_mul(*n))
+            .and_then(|n| n.checked_add(spheres.len()));
+        if total.is_none_or(|t| t > limit) {
+            return Err(c.err(
+                format!("{p}.counts"),
+                format!(
+                    "{} × {} × {} spheres is too many for one scene; allowed up to {limit} spheres \
+                     in all",
+                    g.counts[0], g.counts[1], g.counts[2]
+                ),
+            ));
+        }
         c.positive(&format!("{p}.spacing"), g.spacing, "m")?;
         let rmin = c.positive(&format!("{p}.radius_min"), g.radius_min, "m")?;
         let rmax = c.positive(&format!("{p}.radius_max"), g.radius_max, "m")?;
@@ -387,16 +422,41 @@ pub(super) fn validate(f: SceneFile, path: &Path) -> Result<Setup, SceneError> {
                 ),
             ));
         }
-        let velocity = c.vec3(&format!("{p}.velocity"), g.velocity)?;
-        if spheres.len() + g.counts.iter().product::<usize>() > u32::MAX as usize / 2 {
-            return Err(c.err(format!("{p}.counts"), "too many spheres for one scene"));
+        // Member centres run from the origin to origin + (counts − 1)·spacing; both ends finite
+        // means every centre is.
+        for k in 0..3 {
+            let far = g.origin[k] + (g.counts[k] - 1) as f64 * g.spacing;
+            if !far.is_finite() {
+                return Err(c.err(
+                    format!("{p}.spacing"),
+                    format!(
+                        "the last centre along axis {k}, origin[{k}] + (counts[{k}] − 1)·spacing, \
+                         is {far}: it must be a finite number"
+                    ),
+                ));
+            }
         }
+        if materials[material].density.is_none() {
+            return Err(c.err(
+                format!("{p}.material"),
+                format!(
+                    "material `{}` has no density; grid spheres take m = ρ·4/3·π·r³, so give \
+                     the material a density > 0 kg/m³",
+                    materials[material].name
+                ),
+            ));
+        }
+        // The mass grows with r, so the extreme radii bound every member's.
+        let rmax_field = format!("{p}.radius_max");
+        mass_of(&p, &format!("{p}.radius_min"), material, rmin, None)?;
+        mass_of(&p, &rmax_field, material, rmax, None)?;
+        let velocity = c.vec3(&format!("{p}.velocity"), g.velocity)?;
         for (pos, radius) in grid::generate(g) {
             spheres.push(Sphere {
                 name: None,
                 material,
                 radius,
-                mass: mass_of(&p, material, radius, None)?,
+                mass: mass_of(&p, &rmax_field, material, radius, None)?,
                 position: Vector3::from(pos),
                 velocity,
                 spin: Vector3::zeros(),
@@ -659,6 +719,12 @@ pub(super) fn validate(f: SceneFile, path: &Path) -> Result<Setup, SceneError> {
 
     for (i, t) in f.tolerances.iter().enumerate() {
         let p = format!("tolerances[{i}]");
+        if t.metric.trim().is_empty() {
+            return Err(c.err(
+                format!("{p}.metric"),
+                "must not be empty; name a metric of the case's summary",
+            ));
+        }
         if t.reason.trim().is_empty() {
             return Err(c.err(
                 format!("{p}.reason"),

@@ -199,3 +199,16 @@ fn drop_metrics(trace: &Trace, body: &str, plane: &str, r: f64, dt: f64, m: &mut
     };
     m.insert("steps_to_rest".into(), rest.map(|i| (t[i] / dt).round()));
 }
+
+/// Least-squares slope of log(error) against log(dt): the measured order of convergence.
+pub fn fitted_order(dts: &[f64], errors: &[f64]) -> f64 {
+    let n = dts.len() as f64;
+    let xs: Vec<f64> = dts.iter().map(|d| d.ln()).collect();
+    let ys: Vec<f64> = errors.iter().map(|e| e.ln()).collect();
+    let (mx, my) = (xs.iter().sum::<f64>() / n, ys.iter().sum::<f64>() / n);
+    xs.iter()
+        .zip(&ys)
+        .map(|(x, y)| (x - mx) * (y - my))
+        .sum::<f64>()
+        / xs.iter().map(|x| (x - mx).powi(2)).sum::<f64>()
+}

@@ -14,21 +14,18 @@ fn bits(v: &[f64]) -> Vec<u64> {
     v.iter().map(|x| x.to_bits()).collect()
 }
 
+fn trace_with(s: &scene::Setup, threads: usize) -> crossdem::trace::Trace {
+    let opts = RunOptions {
+        threads: Some(threads),
+        progress: false,
+    };
+    run_core(s, &opts).unwrap().0
+}
+
 #[test]
 fn traces_are_bit_identical_with_1_and_2_threads() {
     let s = granular();
-    let run = |threads| {
-        run_core(
-            &s,
-            &RunOptions {
-                threads: Some(threads),
-                progress: false,
-            },
-        )
-        .unwrap()
-        .0
-    };
-    let (a, b) = (run(1), run(2));
+    let (a, b) = (trace_with(&s, 1), trace_with(&s, 2));
     assert!(a.len() > 10);
     for (sa, sb) in a.series.iter().zip(&b.series) {
         assert_eq!(
@@ -40,18 +37,7 @@ fn traces_are_bit_identical_with_1_and_2_threads() {
     }
     // And the canonical stack, through the same path the CLI takes.
     let s = crossdem::cases::load("stack9").unwrap();
-    let run = |threads| {
-        run_core(
-            &s,
-            &RunOptions {
-                threads: Some(threads),
-                progress: false,
-            },
-        )
-        .unwrap()
-        .0
-    };
-    assert_eq!(run(1), run(2));
+    assert_eq!(trace_with(&s, 1), trace_with(&s, 2));
 }
 
 #[test]

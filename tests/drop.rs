@@ -4,7 +4,7 @@ use crossdem::analytic::drop::DropSolution;
 use crossdem::cases;
 use crossdem::run::{drop_params, run_core, RunOptions};
 use crossdem::scene::{self, SceneFile, Setup};
-use crossdem::summary::Summary;
+use crossdem::summary::{fitted_order, Summary};
 use std::collections::BTreeMap;
 use std::path::Path;
 

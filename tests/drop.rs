@@ -101,16 +101,7 @@ fn dashpot_restitution_error_is_first_order_in_dt() {
         }
         rms.push((sum2 / phases as f64).sqrt());
     }
-    // Least-squares slope of log(rms) against log(dt).
-    let xs: Vec<f64> = dts.iter().map(|d| d.ln()).collect();
-    let ys: Vec<f64> = rms.iter().map(|e| e.ln()).collect();
-    let (mx, my) = (xs.iter().sum::<f64>() / 4.0, ys.iter().sum::<f64>() / 4.0);
-    let slope = xs
-        .iter()
-        .zip(&ys)
-        .map(|(x, y)| (x - mx) * (y - my))
-        .sum::<f64>()
-        / xs.iter().map(|x| (x - mx).powi(2)).sum::<f64>();
+    let slope = fitted_order(&dts, &rms);
     eprintln!("phase-averaged restitution error {rms:?} at dt {dts:?}: order {slope:.3}");
     assert!((0.85..1.15).contains(&slope), "measured order {slope}");
 }

@@ -30,8 +30,33 @@ pub enum Error {
     Usage(String),
     #[error("the analytic solution does not cover this scene: {0}")]
     Analytic(String),
+    #[error("{engine} run of `{case}` failed: {what}{}", tail_block(stderr_tail))]
+    Engine {
+        engine: String,
+        case: String,
+        what: String,
+        stderr_tail: String,
+    },
+    /// The engine's binary or interpreter is not on this machine.
+    #[error("{engine} not found: {why}")]
+    EngineMissing { engine: String, why: String },
+    /// A feature of the scene that an engine cannot express exactly.
+    #[error("{engine} cannot run `{case}`: {why}")]
+    Unsupported {
+        engine: String,
+        case: String,
+        why: String,
+    },
     #[error("simulation diverged at step {step} (t = {t} s): {what}")]
     Diverged { step: u64, t: f64, what: String },
+}
+
+fn tail_block(tail: &str) -> String {
+    if tail.trim().is_empty() {
+        String::new()
+    } else {
+        format!("\n--- stderr (last lines) ---\n{tail}")
+    }
 }
 
 impl Error {

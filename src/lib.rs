@@ -4,10 +4,13 @@
 //! ([`dem`] for the Rust core, [`analytic`] for exact solutions) → a [`trace`] (a time series of
 //! named quantities) → [`summary`] metrics → [`verify`] verdicts.
 
+pub mod adapters;
 pub mod analytic;
 pub mod cases;
+pub mod compare;
 pub mod dem;
 pub mod error;
+pub mod reference;
 pub mod run;
 pub mod scene;
 pub mod summary;

@@ -18,6 +18,43 @@ struct Cli {
     command: Command,
 }
 
+/// Flags for the external engines.
+#[derive(clap::Args, Clone, Default)]
+struct ExternalArgs {
+    /// YADE's floating-point build.
+    #[arg(long, value_enum, default_value = "double")]
+    precision: crossdem::adapters::yade::Precision,
+    /// Keep the engine's work directory (script, packing, raw output) and print where it is.
+    #[arg(long)]
+    keep: bool,
+    /// Kill an external engine after this many seconds.
+    #[arg(long, default_value_t = 600.0)]
+    timeout: f64,
+    /// Run LIGGGHTS under `mpirun -np N`.
+    #[arg(long)]
+    mpi: Option<usize>,
+}
+
+impl ExternalArgs {
+    fn options(&self) -> Result<crossdem::adapters::AdapterOptions, Error> {
+        if !(self.timeout.is_finite() && self.timeout > 0.0) {
+            return Err(Error::Usage(
+                "--timeout must be a positive number of seconds".into(),
+            ));
+        }
+        if self.mpi == Some(0) {
+            return Err(Error::Usage("--mpi must be ≥ 1".into()));
+        }
+        Ok(crossdem::adapters::AdapterOptions {
+            timeout: Some(std::time::Duration::from_secs_f64(self.timeout)),
+            keep: self.keep,
+            precision: self.precision,
+            mpi: self.mpi,
+            ..crossdem::adapters::AdapterOptions::from_env()
+        })
+    }
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// List the canonical cases.
@@ -44,6 +81,30 @@ enum Command {
         /// No progress bar.
         #[arg(long, short)]
         quiet: bool,
+        #[command(flatten)]
+        external: ExternalArgs,
+    },
+    /// Write the YADE script or LIGGGHTS deck for a case (to stdout, or all files into --out).
+    Generate {
+        case: String,
+        #[arg(long, value_enum)]
+        engine: Engine,
+        /// Directory to write every generated file into; without it the main file is printed.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Rewrite the committed yade_scripts/ and liggghts_inputs/ from the generators.
+    Regenerate,
+    /// Say which external engines were found, where, and their versions.
+    Doctor,
+    /// Re-run the reference engines live and rewrite reference/<case>/<engine>/.
+    RefreshReferences {
+        /// Cases (default: all canonical ones).
+        cases: Vec<String>,
+        #[arg(long, value_enum, default_values_t = [Engine::Yade, Engine::Liggghts])]
+        engines: Vec<Engine>,
+        #[arg(long, default_value = "reference")]
+        dir: PathBuf,
     },
     /// Run the canonical cases (or the named ones) and check every declared tolerance.
     Verify {
@@ -106,6 +167,7 @@ fn run_cli(cli: Cli) -> Result<ExitCode, Error> {
             dt,
             threads,
             quiet,
+            external,
         } => {
             if threads == Some(0) {
                 return Err(Error::Usage("--threads must be ≥ 1".into()));
@@ -121,9 +183,19 @@ fn run_cli(cli: Cli) -> Result<ExitCode, Error> {
             let opts = RunOptions {
                 threads,
                 progress: !quiet,
+                adapter: external.options()?,
             };
-            let (trace, summary) = run::run(&setup, engine, &opts)?;
-            run::write_outputs(&out, &trace, &summary)?;
+            let outcome = run::run(&setup, engine, &opts)?;
+            run::write_outcome(&out, &outcome)?;
+            if let Some(d) = &outcome.workdir {
+                println!("work files kept in {}", d.display());
+            }
+            if let Some(p) = &outcome.provenance {
+                for d in &p.declared {
+                    println!("declared approximation: {d}");
+                }
+            }
+            let summary = &outcome.summary;
             println!(
                 "{} {}: {} steps, {:.3} s wall, {:.3e} particle-steps/s → {}",
                 summary.run.engine,
@@ -141,6 +213,63 @@ fn run_cli(cli: Cli) -> Result<ExitCode, Error> {
             }
             Ok(ExitCode::SUCCESS)
         }
+        Command::Generate { case, engine, out } => {
+            let setup = cases::load(&case)?;
+            let generated = crossdem::adapters::generate(&setup, engine)?;
+            match out {
+                Some(dir) => {
+                    generated.write_to(&dir)?;
+                    for (n, _) in &generated.files {
+                        println!("{}", dir.join(n).display());
+                    }
+                }
+                None => print!("{}", generated.main()),
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Regenerate => {
+            for path in crossdem::adapters::regenerate_committed(std::path::Path::new("."))? {
+                println!("wrote {}", path.display());
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Doctor => {
+            print!("{}", crossdem::adapters::doctor());
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::RefreshReferences {
+            cases,
+            engines,
+            dir,
+        } => {
+            let names: Vec<String> = if cases.is_empty() {
+                crossdem::cases::CANONICAL
+                    .iter()
+                    .map(|c| c.name.to_string())
+                    .collect()
+            } else {
+                cases
+            };
+            let mut failed = 0;
+            for name in &names {
+                let setup = cases::load(name)?;
+                for &engine in &engines {
+                    match crossdem::reference::refresh(&setup, engine, &dir) {
+                        Ok(p) => println!("{name} {}: wrote {}", engine.name(), p.display()),
+                        Err(e) => {
+                            // One engine failing must not stop the others: report and go on.
+                            failed += 1;
+                            eprintln!("{name} {}: {e}", engine.name());
+                        }
+                    }
+                }
+            }
+            Ok(if failed == 0 {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::from(2)
+            })
+        }
         Command::Verify {
             cases,
             out,
@@ -149,6 +278,7 @@ fn run_cli(cli: Cli) -> Result<ExitCode, Error> {
             let opts = RunOptions {
                 threads,
                 progress: true,
+                ..Default::default()
             };
             let checks = verify::verify(&cases, &out, &opts)?;
             let fmt = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.6e}"));

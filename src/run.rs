@@ -18,6 +18,10 @@ pub enum Engine {
     Crossdem,
     /// The exact solution (drop cases).
     Analytic,
+    /// YADE, through the generated Python script.
+    Yade,
+    /// LIGGGHTS, through the generated input deck.
+    Liggghts,
 }
 
 impl Engine {
@@ -25,6 +29,8 @@ impl Engine {
         match self {
             Engine::Crossdem => "crossdem",
             Engine::Analytic => "analytic",
+            Engine::Yade => "yade",
+            Engine::Liggghts => "liggghts",
         }
     }
 }
@@ -35,6 +41,8 @@ pub struct RunOptions {
     pub threads: Option<usize>,
     /// Draw a progress bar (only when stderr is a terminal).
     pub progress: bool,
+    /// Settings of the external engines.
+    pub adapter: crate::adapters::AdapterOptions,
 }
 
 /// Which slots exist anywhere in the scene decides which energy columns the trace has: a slot
@@ -327,11 +335,64 @@ pub fn run_analytic(setup: &Setup) -> Result<(Trace, Summary)> {
     ))
 }
 
-pub fn run(setup: &Setup, engine: Engine, opts: &RunOptions) -> Result<(Trace, Summary)> {
-    match engine {
-        Engine::Crossdem => run_core(setup, opts),
-        Engine::Analytic => run_analytic(setup),
+/// The outcome of one engine run: its trace and summary, and for an external engine the
+/// provenance that goes into `meta.json`.
+pub struct Outcome {
+    pub trace: Trace,
+    pub summary: Summary,
+    pub provenance: Option<crate::adapters::Provenance>,
+    pub workdir: Option<std::path::PathBuf>,
+}
+
+pub fn run(setup: &Setup, engine: Engine, opts: &RunOptions) -> Result<Outcome> {
+    let (trace, summary) = match engine {
+        Engine::Crossdem => run_core(setup, opts)?,
+        Engine::Analytic => run_analytic(setup)?,
+        Engine::Yade | Engine::Liggghts => {
+            let ext = match engine {
+                Engine::Yade => crate::adapters::yade::run(setup, &opts.adapter)?,
+                _ => crate::adapters::liggghts::run(setup, &opts.adapter)?,
+            };
+            let wall = ext.wall.as_secs_f64();
+            let threads = opts
+                .adapter
+                .mpi
+                .filter(|_| engine == Engine::Liggghts)
+                .unwrap_or(1);
+            let metrics = summarize(&ext.trace, setup.summary.as_ref(), setup.dt);
+            let summary = Summary {
+                schema: SCHEMA.into(),
+                run: run_info(setup, engine.name(), threads, wall),
+                metrics,
+                exact: Default::default(),
+            };
+            return Ok(Outcome {
+                trace: ext.trace,
+                summary,
+                provenance: Some(ext.provenance),
+                workdir: ext.workdir,
+            });
+        }
+    };
+    Ok(Outcome {
+        trace,
+        summary,
+        provenance: None,
+        workdir: None,
+    })
+}
+
+/// Writes an outcome: trace, summary and (external engines) `meta.json`.
+pub fn write_outcome(dir: &Path, o: &Outcome) -> Result<()> {
+    write_outputs(dir, &o.trace, &o.summary)?;
+    if let Some(p) = &o.provenance {
+        let json = serde_json::to_string_pretty(p).expect("provenance serialises");
+        write_atomic(
+            &dir.join(&o.summary.run.engine).join("meta.json"),
+            format!("{json}\n").as_bytes(),
+        )?;
     }
+    Ok(())
 }
 
 /// Writes `dir/<engine>/trace.csv` and `summary.json`, each atomically.

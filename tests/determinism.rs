@@ -17,7 +17,7 @@ fn bits(v: &[f64]) -> Vec<u64> {
 fn trace_with(s: &scene::Setup, threads: usize) -> crossdem::trace::Trace {
     let opts = RunOptions {
         threads: Some(threads),
-        progress: false,
+        ..Default::default()
     };
     run_core(s, &opts).unwrap().0
 }

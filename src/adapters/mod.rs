@@ -1,0 +1,289 @@
+//! Adapters to the reference engines. Each is scene → script or deck → external run → parsed
+//! trace in the core's columns, so that the same summary and comparison code applies:
+//!
+//! * [`yade`]: a Python script run by Debian's interpreter with YADE imported as a module (no
+//!   sockets);
+//! * [`liggghts`]: an input deck run by `liggghts -in … -screen none`.
+//!
+//! What the two share lives here: the work directory, the process runner ([`process`]), the
+//! provenance written beside every stored reference, and the error that names the engine, the
+//! case and the stderr tail.
+
+pub mod liggghts;
+pub mod process;
+pub mod yade;
+
+use crate::error::{Error, Result};
+use crate::scene::Setup;
+use crate::trace::Trace;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+/// Default wall-clock limit of one external run.
+pub const DEFAULT_TIMEOUT: Duration = Duration::from_secs(600);
+
+/// Files an adapter generates for one scene: `(name, contents)`, the first one the entry point.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Generated {
+    pub files: Vec<(String, String)>,
+    /// Approximations the engine needs for this scene, each a sentence a report shows. Empty
+    /// when the mapping is exact.
+    pub declared: Vec<String>,
+}
+
+impl Generated {
+    pub fn main(&self) -> &str {
+        &self.files[0].1
+    }
+    /// sha256 over every file, name and contents, in order.
+    pub fn sha256(&self) -> String {
+        let mut all = Vec::new();
+        for (n, c) in &self.files {
+            all.extend_from_slice(n.as_bytes());
+            all.push(0);
+            all.extend_from_slice(c.as_bytes());
+            all.push(0);
+        }
+        process::sha256_hex(&all)
+    }
+    pub fn write_to(&self, dir: &Path) -> Result<()> {
+        for (n, c) in &self.files {
+            crate::trace::write_atomic(&dir.join(n), c.as_bytes())?;
+        }
+        Ok(())
+    }
+}
+
+#[derive(Debug, Clone, Default)]
+pub struct AdapterOptions {
+    pub timeout: Option<Duration>,
+    /// Keep the work directory and say where it is.
+    pub keep: bool,
+    /// YADE's floating-point build.
+    pub precision: yade::Precision,
+    /// LIGGGHTS: run under `mpirun -np N`.
+    pub mpi: Option<usize>,
+    /// YADE: use this interpreter and module directory instead of locating them (tests point
+    /// these at missing or broken installations). The CLI fills them from
+    /// `CROSSDEM_YADE_PYTHON` and `CROSSDEM_YADE_MODULES`.
+    pub yade_python: Option<PathBuf>,
+    pub yade_modules: Option<PathBuf>,
+    /// LIGGGHTS: use this binary instead of `liggghts` on PATH (`CROSSDEM_LIGGGHTS`).
+    pub liggghts_binary: Option<PathBuf>,
+}
+
+impl AdapterOptions {
+    /// Options with the engine locations taken from the `CROSSDEM_*` environment variables.
+    pub fn from_env() -> AdapterOptions {
+        let var = |k: &str| std::env::var_os(k).map(PathBuf::from);
+        AdapterOptions {
+            yade_python: var("CROSSDEM_YADE_PYTHON"),
+            yade_modules: var("CROSSDEM_YADE_MODULES"),
+            liggghts_binary: var("CROSSDEM_LIGGGHTS"),
+            ..Default::default()
+        }
+    }
+}
+
+/// Provenance of an external run, stored as `meta.json` beside a reference trace.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Provenance {
+    pub engine: String,
+    pub engine_version: String,
+    /// e.g. YADE's precision build, LIGGGHTS' MPI ranks.
+    pub variant: String,
+    pub script_sha256: String,
+    pub command: String,
+    pub date: String,
+    pub declared: Vec<String>,
+    pub crossdem_version: String,
+}
+
+/// The result of an external run.
+#[derive(Debug, Clone)]
+pub struct ExternalRun {
+    pub trace: Trace,
+    pub wall: Duration,
+    pub provenance: Provenance,
+    /// The kept work directory, if `keep` was asked.
+    pub workdir: Option<PathBuf>,
+}
+
+/// A work directory that disappears unless kept.
+pub(crate) struct WorkDir {
+    dir: tempfile::TempDir,
+    keep: bool,
+}
+
+impl WorkDir {
+    pub fn new(engine: &str, case: &str, keep: bool) -> Result<WorkDir> {
+        let dir = tempfile::Builder::new()
+            .prefix(&format!("crossdem-{engine}-{case}-"))
+            .tempdir()
+            .map_err(|e| Error::io(std::env::temp_dir(), e))?;
+        Ok(WorkDir { dir, keep })
+    }
+    pub fn path(&self) -> &Path {
+        self.dir.path()
+    }
+    /// Ends the work directory's life: kept (and returned) or removed.
+    pub fn finish(self) -> Option<PathBuf> {
+        if self.keep {
+            Some(self.dir.keep())
+        } else {
+            None
+        }
+    }
+}
+
+/// The error for a failed external run: engine, case, what happened, the stderr tail.
+pub(crate) fn engine_error(
+    engine: &str,
+    setup: &Setup,
+    what: impl Into<String>,
+    stderr: &str,
+    workdir: Option<&Path>,
+) -> Error {
+    let mut what = what.into();
+    if let Some(d) = workdir {
+        what.push_str(&format!(" (work files kept in {})", d.display()));
+    }
+    Error::Engine {
+        engine: engine.into(),
+        case: setup.name.clone(),
+        what,
+        stderr_tail: process::tail(stderr, process::TAIL_LINES),
+    }
+}
+
+/// A failed run as an error: a program that could not be started is *missing*, anything else
+/// a failure of the run.
+pub(crate) fn run_error(
+    engine: &str,
+    setup: &Setup,
+    f: &process::Failed,
+    workdir: Option<&Path>,
+) -> Error {
+    if let process::Failure::Missing(why) = &f.failure {
+        return Error::EngineMissing {
+            engine: engine.into(),
+            why: why.clone(),
+        };
+    }
+    let stderr = if f.stderr.trim().is_empty() {
+        &f.stdout
+    } else {
+        &f.stderr
+    };
+    engine_error(engine, setup, failure_text(&f.failure), stderr, workdir)
+}
+
+pub(crate) fn failure_text(f: &process::Failure) -> String {
+    match f {
+        process::Failure::Missing(m) => format!("engine missing: {m}"),
+        process::Failure::Crashed(m) => format!("engine crashed: {m}"),
+        process::Failure::TimedOut(d) => format!("engine hung: killed after {} s", d.as_secs_f64()),
+    }
+}
+
+/// The generated files of a scene for an external engine.
+pub fn generate(setup: &Setup, engine: crate::run::Engine) -> Result<Generated> {
+    use crate::run::Engine;
+    match engine {
+        Engine::Yade => yade::generate(setup),
+        Engine::Liggghts => liggghts::generate(setup),
+        Engine::Crossdem | Engine::Analytic => Err(Error::Usage(format!(
+            "`{}` runs in-process and has no script; generate is for yade and liggghts",
+            engine.name()
+        ))),
+    }
+}
+
+/// Where the committed generated files of a case and engine live.
+pub fn committed_dir(root: &Path, engine: crate::run::Engine, case: &str) -> PathBuf {
+    match engine {
+        crate::run::Engine::Liggghts => root.join("liggghts_inputs").join(case),
+        _ => root.join("yade_scripts").join(case),
+    }
+}
+
+/// The engines whose generated files are committed.
+pub const COMMITTED_ENGINES: [crate::run::Engine; 2] =
+    [crate::run::Engine::Yade, crate::run::Engine::Liggghts];
+
+/// Rewrites `yade_scripts/<case>/` and `liggghts_inputs/<case>/` for every canonical case whose
+/// scene the engine can express. Returns the files written.
+pub fn regenerate_committed(root: &Path) -> Result<Vec<PathBuf>> {
+    let mut written = Vec::new();
+    for c in crate::cases::CANONICAL {
+        let setup = crate::cases::load(c.name)?;
+        for engine in COMMITTED_ENGINES {
+            let g = match generate(&setup, engine) {
+                Ok(g) => g,
+                Err(Error::Unsupported { .. }) => continue,
+                Err(e) => return Err(e),
+            };
+            let dir = committed_dir(root, engine, c.name);
+            g.write_to(&dir)?;
+            written.extend(g.files.iter().map(|(n, _)| dir.join(n)));
+        }
+    }
+    Ok(written)
+}
+
+/// What `crossdem doctor` prints: each external engine, where it was found and its version.
+pub fn doctor() -> String {
+    let mut out = String::new();
+    for p in [
+        yade::Precision::Double,
+        yade::Precision::Long,
+        yade::Precision::Float128,
+        yade::Precision::Mpfr150,
+    ] {
+        match yade::locate(p, &AdapterOptions::from_env()) {
+            Ok(inst) => {
+                let version = yade::version(&inst).unwrap_or_else(|e| format!("unknown ({e})"));
+                out.push_str(&format!(
+                    "yade {:<9} found: interpreter {}, modules {} ({}); version {}\n",
+                    p.name(),
+                    inst.python.display(),
+                    inst.module_dir.display(),
+                    inst.found_by,
+                    version
+                ));
+            }
+            Err(e) => out.push_str(&format!("yade {:<9} NOT FOUND: {e}\n", p.name())),
+        }
+    }
+    out.push_str(&liggghts::doctor());
+    out
+}
+
+/// Today's date in UTC as YYYY-MM-DD, without a calendar crate (civil-from-days, H. Hinnant).
+pub fn today() -> String {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs()) as i64;
+    let z = secs.div_euclid(86_400) + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!("{y:04}-{m:02}-{d:02}")
+}
+
+/// Formats a number so that the engine reads back the same f64 (shortest round trip), and
+/// never as a raw string from the scene: the value went through validation as an f64.
+pub fn num(x: f64) -> String {
+    let s = format!("{x:?}");
+    debug_assert!(
+        x.is_finite(),
+        "generators only see validated, finite numbers"
+    );
+    s
+}

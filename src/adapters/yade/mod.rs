@@ -1,0 +1,812 @@
+//! YADE adapter: scene → Python script → Debian's YADE run as a module → trace.
+//!
+//! `yade -x` always opens a TCP prompt and an XML-RPC server, so the harness never uses the
+//! launcher to run: it reads the launcher only to learn which interpreter and which module
+//! directory belong to each precision build, then runs that interpreter on the generated script
+//! with `PYTHONPATH` set (ENGINES.md §1). No socket is opened (tests/yade.rs checks it).
+
+use super::{
+    engine_error, failure_text, num, process, run_error, AdapterOptions, ExternalRun, Generated,
+};
+use super::{Provenance, WorkDir};
+use crate::dem::model::{ContactRule, Damping};
+use crate::error::{Error, Result};
+use crate::scene::{Field, Setup, WallTorqueArm};
+use crate::trace::Trace;
+use std::path::{Path, PathBuf};
+
+pub const ENGINE: &str = "yade";
+
+const PRELUDE: &str = include_str!("prelude.py");
+const BODY: &str = include_str!("body.py");
+
+/// YADE's floating-point builds, all shipped by Debian's libyade.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum Precision {
+    #[default]
+    Double,
+    /// long double, 18 digits.
+    Long,
+    /// __float128, 33 digits.
+    Float128,
+    /// MPFR with 150 decimal digits.
+    Mpfr150,
+}
+
+impl Precision {
+    pub fn build(self) -> &'static str {
+        match self {
+            Precision::Double => "yade-double",
+            Precision::Long => "yade-longdouble",
+            Precision::Float128 => "yade-float128",
+            Precision::Mpfr150 => "yade-mpfr150",
+        }
+    }
+    pub fn name(self) -> &'static str {
+        match self {
+            Precision::Double => "double",
+            Precision::Long => "long",
+            Precision::Float128 => "float128",
+            Precision::Mpfr150 => "mpfr150",
+        }
+    }
+}
+
+/// Where a YADE build lives.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Installation {
+    pub python: PathBuf,
+    pub module_dir: PathBuf,
+    pub precision: Precision,
+    /// How it was found (for `crossdem doctor`).
+    pub found_by: String,
+}
+
+impl Installation {
+    pub fn env(&self) -> Vec<(String, String)> {
+        vec![
+            // YADE's OpenMP threads spin while idle: with two of them on two cores stack9 took
+            // 212 s instead of 3 s. The results do not depend on it.
+            ("OMP_NUM_THREADS".into(), "1".into()),
+            ("PYTHONPATH".into(), self.module_dir.display().to_string()),
+        ]
+    }
+}
+
+/// Finds the interpreter and module directory of a YADE build.
+///
+/// `opts.yade_python` / `opts.yade_modules` override both (tests point them at a missing
+/// interpreter to simulate a machine without YADE). Otherwise the Debian launcher
+/// `/usr/bin/<build>` is read: its shebang names the interpreter that has YADE's dependencies
+/// (not the first `python3` on PATH, which may lack them), and its `sys.path.insert` line the
+/// module directory. Both are checked to exist.
+pub fn locate(
+    precision: Precision,
+    opts: &AdapterOptions,
+) -> std::result::Result<Installation, String> {
+    if let Some(py) = &opts.yade_python {
+        let inst = Installation {
+            python: py.clone(),
+            module_dir: opts.yade_modules.clone().unwrap_or_default(),
+            precision,
+            found_by: "given (CROSSDEM_YADE_PYTHON / CROSSDEM_YADE_MODULES)".into(),
+        };
+        if !inst.python.exists() {
+            return Err(format!(
+                "interpreter {} (given by CROSSDEM_YADE_PYTHON) does not exist",
+                inst.python.display()
+            ));
+        }
+        return Ok(inst);
+    }
+    let launcher = Path::new("/usr/bin").join(precision.build());
+    let text = std::fs::read_to_string(&launcher).map_err(|e| {
+        format!(
+            "{} not readable ({e}): is Debian's yade installed? (apt-get install yade)",
+            launcher.display()
+        )
+    })?;
+    let python = text
+        .lines()
+        .next()
+        .and_then(|l| l.strip_prefix("#!"))
+        .map(|l| PathBuf::from(l.split_whitespace().next().unwrap_or("")))
+        .ok_or_else(|| format!("{} has no #! interpreter line", launcher.display()))?;
+    let module_dir = text
+        .lines()
+        .find_map(|l| {
+            let l = l.trim();
+            let rest = l.strip_prefix("sys.path.insert(1,")?;
+            let q = rest.trim().trim_end_matches(')').trim();
+            Some(PathBuf::from(q.trim_matches(|c| c == '\'' || c == '"')))
+        })
+        .ok_or_else(|| format!("{} has no sys.path.insert line", launcher.display()))?;
+    if !python.exists() {
+        return Err(format!(
+            "interpreter {} named by {} does not exist",
+            python.display(),
+            launcher.display()
+        ));
+    }
+    if !module_dir.join("yade").join("__init__.py").exists() {
+        return Err(format!(
+            "module directory {} named by {} has no yade/__init__.py",
+            module_dir.display(),
+            launcher.display()
+        ));
+    }
+    Ok(Installation {
+        python,
+        module_dir,
+        precision,
+        found_by: format!("read from {}", launcher.display()),
+    })
+}
+
+/// YADE's version string, asked from the build itself (about a second: the import).
+pub fn version(inst: &Installation) -> std::result::Result<String, String> {
+    let dir = tempfile::tempdir().map_err(|e| e.to_string())?;
+    let inv = process::Invocation {
+        program: inst.python.clone(),
+        args: vec![
+            "-c".into(),
+            "import yade.config as c; print('VERSION', c.version)".into(),
+        ],
+        env: inst.env(),
+        dir: dir.path().to_path_buf(),
+        timeout: std::time::Duration::from_secs(120),
+    };
+    let done = process::run(&inv).map_err(|f| failure_text(&f.failure))?;
+    done.stdout
+        .lines()
+        .find_map(|l| l.strip_prefix("VERSION "))
+        .map(|v| v.trim().to_string())
+        .ok_or_else(|| "no version printed".into())
+}
+
+/// Per-material values whose series combination 1/k = 1/k_a + 1/k_b gives every rule's value,
+/// or why none exist. `pairs` are (material a, material b, value) for the pairs that can form.
+fn series_values(
+    n: usize,
+    pairs: &[(usize, usize, f64)],
+    what: &str,
+    names: &[String],
+) -> std::result::Result<Vec<f64>, String> {
+    if pairs.iter().all(|p| p.2 == 0.0) {
+        return Ok(vec![0.0; n]);
+    }
+    if let Some(p) = pairs.iter().find(|p| p.2 == 0.0) {
+        return Err(format!(
+            "{what} is 0 between `{}` and `{}` but not everywhere; YADE's ViscElMat treats a \
+             zero material value as absent, so mixed zero and non-zero {what} cannot be mapped",
+            names[p.0], names[p.1]
+        ));
+    }
+    // y = 1/x per material: y_a + y_b = 1/k_ab. Self pairs fix y directly; the rest propagate.
+    let mut y: Vec<Option<f64>> = vec![None; n];
+    for &(a, b, k) in pairs {
+        if a == b {
+            y[a] = Some(0.5 / k);
+        }
+    }
+    loop {
+        let mut changed = false;
+        for &(a, b, k) in pairs {
+            match (y[a], y[b]) {
+                (Some(ya), None) => {
+                    y[b] = Some(1.0 / k - ya);
+                    changed = true;
+                }
+                (None, Some(yb)) => {
+                    y[a] = Some(1.0 / k - yb);
+                    changed = true;
+                }
+                _ => {}
+            }
+        }
+        if !changed {
+            // An unconstrained component (no self pair): split its first pair evenly.
+            match pairs.iter().find(|p| y[p.0].is_none()) {
+                Some(&(a, b, k)) => {
+                    y[a] = Some(0.5 / k);
+                    if b != a {
+                        y[b] = Some(0.5 / k);
+                    }
+                }
+                None => break,
+            }
+        }
+    }
+    for &(a, b, k) in pairs {
+        let (ya, yb) = (y[a].unwrap_or(0.0), y[b].unwrap_or(0.0));
+        if ya <= 0.0 || yb <= 0.0 || ((ya + yb) * k - 1.0).abs() > 1e-12 {
+            return Err(format!(
+                "YADE combines material {what} in series (1/k = 1/k_a + 1/k_b) and no per-material \
+                 values reproduce this scene's rules (conflict at `{}`–`{}`)",
+                names[a], names[b]
+            ));
+        }
+    }
+    Ok(y.into_iter().map(|v| v.map_or(0.0, |v| 1.0 / v)).collect())
+}
+
+/// Parameters of one material in the generated script.
+struct MaterialValues {
+    kn: f64,
+    cn: f64,
+    ks: f64,
+    cs: f64,
+    friction_angle: f64,
+}
+
+fn unsupported(setup: &Setup, why: impl Into<String>) -> Error {
+    Error::Unsupported {
+        engine: ENGINE.into(),
+        case: setup.name.clone(),
+        why: why.into(),
+    }
+}
+
+/// The pairs of materials that can touch, with the rule and the reduced mass of each (None if
+/// the spheres of the pair differ in mass).
+fn touching_pairs(setup: &Setup) -> Vec<(usize, usize, ContactRule, Option<f64>, bool)> {
+    let nm = setup.materials.len();
+    let masses = |m: usize| -> Vec<f64> {
+        setup
+            .spheres
+            .iter()
+            .filter(|s| s.material == m)
+            .map(|s| s.mass)
+            .collect()
+    };
+    let uniform = |v: &[f64]| v.first().filter(|&&f| v.iter().all(|&x| x == f)).copied();
+    let mut out = Vec::new();
+    for a in 0..nm {
+        let ma = masses(a);
+        if ma.is_empty() {
+            continue;
+        }
+        for b in a..nm {
+            let mb = masses(b);
+            if (a == b && ma.len() < 2) || mb.is_empty() {
+                continue;
+            }
+            if let Some(r) = setup.rule(a, b) {
+                let m_eff = match (uniform(&ma), uniform(&mb)) {
+                    (Some(x), Some(y)) => Some(x * y / (x + y)),
+                    _ => None,
+                };
+                out.push((a, b, *r, m_eff, false));
+            }
+        }
+        for p in &setup.planes {
+            if let Some(r) = setup.rule(a, p.material) {
+                out.push((a, p.material, *r, uniform(&ma), true));
+            }
+        }
+    }
+    out
+}
+
+fn axis_of(n: &nalgebra::Vector3<f64>) -> Option<(usize, i32)> {
+    (0..3).find_map(|k| {
+        let others_zero = (0..3).all(|j| j == k || n[j] == 0.0);
+        if others_zero && n[k].abs() == 1.0 {
+            Some((k, n[k].signum() as i32))
+        } else {
+            None
+        }
+    })
+}
+
+/// The script and packing for a scene, or why YADE cannot run it exactly.
+pub fn generate(setup: &Setup) -> Result<Generated> {
+    let names: Vec<String> = setup.materials.iter().map(|m| m.name.clone()).collect();
+    let pairs = touching_pairs(setup);
+    let mut declared = Vec::new();
+    for (a, b, r, m_eff, _) in &pairs {
+        let pair = format!("`{}`–`{}`", names[*a], names[*b]);
+        if r.rolling.is_some() {
+            return Err(unsupported(
+                setup,
+                format!(
+                    "rule {pair} has rolling resistance; its YADE mapping (CohFrictMat, \
+                     ENGINES.md §4) is not implemented yet"
+                ),
+            ));
+        }
+        if !r.no_tension && r.damping != Damping::None {
+            return Err(unsupported(
+                setup,
+                format!(
+                    "rule {pair} has a dashpot without the no-tension clamp; YADE's ViscEl law \
+                     always clamps f_n ≥ 0"
+                ),
+            ));
+        }
+        if matches!(r.damping, Damping::Ratio { .. }) && m_eff.is_none() {
+            return Err(unsupported(
+                setup,
+                format!(
+                    "rule {pair} gives damping as a ratio over spheres of different masses; \
+                     ViscElMat's c_n is per material, so a mass-dependent c_n = 2ζ√(m*k_n) \
+                     cannot be expressed"
+                ),
+            ));
+        }
+        if r.tangential.is_some()
+            && setup.conventions.tangential_history == crate::scene::HistoryUpdate::Project
+        {
+            declared.push(format!(
+                "rule {pair}: YADE rotates the tangential history with the contact frame; the \
+                 scene asks for projection (LIGGGHTS'), which agrees to ~1e-9 relative once \
+                 contact normals turn (ENGINES.md §5)"
+            ));
+        }
+    }
+    for p in &setup.planes {
+        if axis_of(&p.normal).is_none() {
+            return Err(unsupported(
+                setup,
+                format!(
+                    "plane `{}` is not axis-aligned; the generator maps planes onto YADE Wall or \
+                     Box bodies, which are",
+                    p.name
+                ),
+            ));
+        }
+    }
+    let nm = names.len();
+    let list = |f: &dyn Fn(&ContactRule, Option<f64>) -> f64| -> Vec<(usize, usize, f64)> {
+        pairs
+            .iter()
+            .map(|(a, b, r, m, _)| (*a, *b, f(r, *m)))
+            .collect()
+    };
+    let kn =
+        series_values(nm, &list(&|r, _| r.kn), "k_n", &names).map_err(|e| unsupported(setup, e))?;
+    let cn = series_values(
+        nm,
+        &list(&|r, m| match r.damping {
+            Damping::None => 0.0,
+            Damping::Ratio { zeta } => 2.0 * zeta * (m.unwrap_or(0.0) * r.kn).sqrt(),
+            Damping::Absolute { cn } => cn,
+        }),
+        "c_n",
+        &names,
+    )
+    .map_err(|e| unsupported(setup, e))?;
+    let ks = series_values(
+        nm,
+        &list(&|r, _| r.tangential.map_or(0.0, |t| t.ks)),
+        "k_s",
+        &names,
+    )
+    .map_err(|e| unsupported(setup, e))?;
+    let cs = series_values(
+        nm,
+        &list(&|r, _| r.tangential.map_or(0.0, |t| t.cs)),
+        "c_s",
+        &names,
+    )
+    .map_err(|e| unsupported(setup, e))?;
+    // ViscEl takes the smaller friction angle of the two materials.
+    let mut phi = vec![f64::INFINITY; nm];
+    for (a, b, r, _, _) in &pairs {
+        let p = r.tangential.map_or(0.0, |t| t.mu.atan());
+        phi[*a] = phi[*a].min(p);
+        phi[*b] = phi[*b].min(p);
+    }
+    for (a, b, r, _, _) in &pairs {
+        let p = r.tangential.map_or(0.0, |t| t.mu.atan());
+        if phi[*a].min(phi[*b]) != p {
+            return Err(unsupported(
+                setup,
+                format!(
+                    "YADE uses the smaller friction angle of two materials; no per-material \
+                     angles give μ = {} between `{}` and `{}`",
+                    p.tan(),
+                    names[*a],
+                    names[*b]
+                ),
+            ));
+        }
+    }
+    let mats: Vec<MaterialValues> = (0..nm)
+        .map(|i| MaterialValues {
+            kn: kn[i],
+            cn: cn[i],
+            ks: ks[i],
+            cs: cs[i],
+            friction_angle: if phi[i].is_finite() { phi[i] } else { 0.0 },
+        })
+        .collect();
+    let has_damping = pairs.iter().any(|p| p.2.damping != Damping::None);
+    let has_tangential = pairs.iter().any(|p| p.2.tangential.is_some());
+
+    // Initial half-step velocities from the core's forces at t = 0 (the same law).
+    let w0 = crate::dem::World::new(setup)?;
+    let dt = setup.dt;
+    if w0.contact_count() > 0 && (has_damping || has_tangential) {
+        declared.push(
+            "contacts exist at t = 0: YADE's first force evaluation sees v(−dt/2), the core's \
+             set-up evaluation v(0), so damped or tangential forces of step 0 differ by O(dt)"
+                .into(),
+        );
+    }
+    let mut packing = String::from("material,radius,mass,x,y,z,vx,vy,vz,wx,wy,wz\n");
+    for (i, s) in setup.spheres.iter().enumerate() {
+        let a = w0.force[i] / s.mass + setup.gravity;
+        let v = s.velocity - a * (0.5 * dt);
+        let w = s.spin - w0.torque[i] / s.inertia() * (0.5 * dt);
+        let cells = [
+            s.radius,
+            s.mass,
+            s.position.x,
+            s.position.y,
+            s.position.z,
+            v.x,
+            v.y,
+            v.z,
+            w.x,
+            w.y,
+            w.z,
+        ];
+        packing.push_str(&names[s.material]);
+        for c in cells {
+            packing.push(',');
+            packing.push_str(&num(c));
+        }
+        packing.push('\n');
+    }
+
+    let core_cols = crate::run::columns(setup);
+    let energy: Vec<&str> = core_cols
+        .iter()
+        .map(|c| c.0.as_str())
+        .filter(|n| n.starts_with("e_"))
+        .filter(|n| {
+            matches!(
+                *n,
+                "e_kin_trans" | "e_kin_rot" | "e_pot" | "e_el_normal" | "e_diss_normal"
+            ) || (*n == "e_el_tangential")
+                || (*n == "e_total" && !has_tangential)
+        })
+        .collect();
+    if has_tangential {
+        declared.push(
+            "tangential dissipation is not booked in the YADE trace, so it has no \
+             e_diss_tangential_* or e_total column"
+                .into(),
+        );
+    }
+    let mut columns: Vec<String> = core_cols
+        .iter()
+        .filter(|c| !c.0.starts_with("e_"))
+        .map(|c| format!("{} [{}]", c.0, c.1))
+        .collect();
+    columns.extend(energy.iter().map(|e| format!("{e} [J]")));
+
+    // Planes: Box bodies (arm R − δ/2) or Wall bodies (arm R − δ), as the convention asks.
+    let plane_kind = match setup.conventions.wall_torque_arm {
+        WallTorqueArm::RMinusHalfDelta => "box",
+        WallTorqueArm::RMinusDelta => "wall",
+    };
+    let (mut lo, mut hi) = (
+        nalgebra::Vector3::repeat(f64::INFINITY),
+        nalgebra::Vector3::repeat(f64::NEG_INFINITY),
+    );
+    for s in &setup.spheres {
+        lo = lo.inf(&s.position);
+        hi = hi.sup(&s.position);
+    }
+    for p in &setup.planes {
+        lo = lo.inf(&p.point);
+        hi = hi.sup(&p.point);
+    }
+    let centre = (lo + hi) * 0.5;
+    let box_half = ((hi - lo).max() + 1.0) * 2.0;
+
+    let r = |x: f64| format!("real('{}')", num(x));
+    let mut s = String::new();
+    let line = |s: &mut String, t: &str| {
+        s.push_str(t);
+        s.push('\n');
+    };
+    line(
+        &mut s,
+        &format!(
+            "# YADE script for crossdem scene `{}` ({})",
+            setup.name,
+            setup.source.display()
+        ),
+    );
+    line(
+        &mut s,
+        &format!(
+            "# Generated by crossdem {}; do not edit, regenerate with",
+            env!("CARGO_PKG_VERSION")
+        ),
+    );
+    line(
+        &mut s,
+        &format!(
+            "#   crossdem generate {} --engine yade --out DIR",
+            setup.name
+        ),
+    );
+    line(&mut s, "#");
+    line(
+        &mut s,
+        "# Run it as crossdem does, YADE as a plain module (no TCP prompt, no XML-RPC server):",
+    );
+    line(
+        &mut s,
+        "#   OMP_NUM_THREADS=1 PYTHONPATH=/usr/lib/x86_64-linux-gnu/yade-double/py \\",
+    );
+    line(&mut s, "#     /usr/bin/python3.11 script.py trace.csv");
+    line(
+        &mut s,
+        "# (other precisions: yade-longdouble, yade-float128, yade-mpfr150 in PYTHONPATH).",
+    );
+    line(&mut s, "#");
+    line(&mut s, "# What maps to what:");
+    line(&mut s, "#   contact law      ViscElMat + Ip2_ViscElMat_ViscElMat_ViscElPhys + Law2_ScGeom_ViscElPhys_Basic:");
+    line(&mut s, "#                    f_n = k_n·δ + c_n·δ̇ clamped at f_n ≥ 0, incremental tangential spring with");
+    line(
+        &mut s,
+        "#                    Coulomb cap tan(frictionAngle)·f_n",
+    );
+    line(&mut s, "#   materials        YADE combines per-material kn, cn, ks, cs in series (1/k = 1/k_a + 1/k_b):");
+    line(
+        &mut s,
+        "#                    each material below carries the value that makes every pair's",
+    );
+    line(
+        &mut s,
+        "#                    combination equal to the scene's rule (2·k for a like pair)",
+    );
+    line(
+        &mut s,
+        &format!(
+            "#   planes           {} bodies ({})",
+            if plane_kind == "box" { "Box" } else { "Wall" },
+            if plane_kind == "box" {
+                "torque arm R − δ/2"
+            } else {
+                "torque arm R − δ"
+            }
+        ),
+    );
+    line(
+        &mut s,
+        "#   integrator       NewtonIntegrator(damping=0) leapfrog; velocities start at v(−dt/2) =",
+    );
+    line(
+        &mut s,
+        "#                    v0 − a0·dt/2 (packing.csv) so that positions match velocity Verlet",
+    );
+    line(
+        &mut s,
+        "#   trace            a PyRunner between InteractionLoop and NewtonIntegrator records",
+    );
+    line(&mut s, "#                    synchronous velocities v_n = v_{n−1/2} + a_n·dt/2, the energies and t = iter·dt");
+    for d in &declared {
+        line(&mut s, &format!("# DECLARED APPROXIMATION: {d}"));
+    }
+    line(&mut s, "");
+    s.push_str(PRELUDE);
+    line(&mut s, "");
+    line(&mut s, "# ---- the scene ----");
+    line(&mut s, &format!("DT = {}", r(dt)));
+    line(&mut s, &format!("NSTEPS = {}", setup.steps));
+    line(&mut s, &format!("EVERY = {}", setup.output_every));
+    let g = setup.gravity;
+    line(
+        &mut s,
+        &format!("GRAVITY = Vector3({}, {}, {})", r(g.x), r(g.y), r(g.z)),
+    );
+    line(
+        &mut s,
+        "PACKING = 'packing.csv'  # material, radius, mass, position, v(−dt/2), ω(−dt/2)",
+    );
+    line(
+        &mut s,
+        "# Per-material values (series halves of the rules):",
+    );
+    for (a, b, rule, m, wall) in &pairs {
+        let c = match rule.damping {
+            Damping::None => "no dashpot".to_string(),
+            Damping::Ratio { zeta } => format!(
+                "c_n = 2ζ√(m*k_n) = {} N·s/m (ζ = {zeta}, m* = {} kg)",
+                num(2.0 * zeta * (m.unwrap_or(0.0) * rule.kn).sqrt()),
+                num(m.unwrap_or(0.0))
+            ),
+            Damping::Absolute { cn } => format!("c_n = {} N·s/m", num(cn)),
+        };
+        let t = match rule.tangential {
+            None => "no tangential spring".to_string(),
+            Some(t) => format!(
+                "k_s = {} N/m, c_s = {}, μ = {}",
+                num(t.ks),
+                num(t.cs),
+                num(t.mu)
+            ),
+        };
+        line(
+            &mut s,
+            &format!(
+                "#   {}–{} ({}): k_n = {} N/m, {c}, {t}",
+                names[*a],
+                names[*b],
+                if *wall {
+                    "sphere–plane"
+                } else {
+                    "sphere–sphere"
+                },
+                num(rule.kn)
+            ),
+        );
+    }
+    line(&mut s, "MATERIALS = {");
+    for (i, m) in mats.iter().enumerate() {
+        line(
+            &mut s,
+            &format!(
+                "    '{}': dict(kn={}, cn={}, ks={}, cs={}, frictionAngle={}),",
+                names[i],
+                r(m.kn),
+                r(m.cn),
+                r(m.ks),
+                r(m.cs),
+                r(m.friction_angle)
+            ),
+        );
+    }
+    line(&mut s, "}");
+    line(&mut s, &format!("PLANE_KIND = '{plane_kind}'"));
+    line(
+        &mut s,
+        "PLANES = [  # name, material, axis, side the spheres live on, position",
+    );
+    for p in &setup.planes {
+        let (axis, sense) = axis_of(&p.normal).expect("checked above");
+        line(
+            &mut s,
+            &format!(
+                "    ('{}', '{}', {axis}, {sense}, {}),",
+                p.name,
+                names[p.material],
+                r(p.point[axis])
+            ),
+        );
+    }
+    line(&mut s, "]");
+    line(
+        &mut s,
+        &format!(
+            "CENTRE = ({}, {}, {})",
+            r(centre.x),
+            r(centre.y),
+            r(centre.z)
+        ),
+    );
+    line(&mut s, &format!("BOX_HALF = {}", r(box_half)));
+    line(&mut s, "TRACK = [  # sphere index, fields");
+    for t in &setup.track {
+        let f: Vec<String> = t
+            .fields
+            .iter()
+            .map(|f: &Field| format!("'{}'", f.name()))
+            .collect();
+        line(
+            &mut s,
+            &format!("    ({}, [{}]),  # {}", t.body, f.join(", "), t.name),
+        );
+    }
+    line(&mut s, "]");
+    line(
+        &mut s,
+        &format!(
+            "HAS_DAMPING = {}",
+            if has_damping { "True" } else { "False" }
+        ),
+    );
+    line(
+        &mut s,
+        &format!(
+            "HAS_TANGENTIAL = {}",
+            if has_tangential { "True" } else { "False" }
+        ),
+    );
+    line(&mut s, "ENERGY_COLUMNS = [");
+    for e in &energy {
+        line(&mut s, &format!("    '{e}',"));
+    }
+    line(&mut s, "]");
+    line(&mut s, "COLUMNS = [");
+    for c in &columns {
+        line(&mut s, &format!("    '{c}',"));
+    }
+    line(&mut s, "]");
+    line(&mut s, "");
+    s.push_str(BODY);
+    Ok(Generated {
+        files: vec![("script.py".into(), s), ("packing.csv".into(), packing)],
+        declared,
+    })
+}
+
+/// Generates, runs and reads back a scene in YADE.
+pub fn run(setup: &Setup, opts: &AdapterOptions) -> Result<ExternalRun> {
+    let inst = locate(opts.precision, opts).map_err(|why| Error::EngineMissing {
+        engine: ENGINE.into(),
+        why,
+    })?;
+    let generated = generate(setup)?;
+    let work = WorkDir::new(ENGINE, &setup.name, opts.keep)?;
+    generated.write_to(work.path())?;
+    let inv = process::Invocation {
+        program: inst.python.clone(),
+        args: vec!["script.py".into(), "trace.csv".into()],
+        env: inst.env(),
+        dir: work.path().to_path_buf(),
+        timeout: opts.timeout.unwrap_or(super::DEFAULT_TIMEOUT),
+    };
+    let result = process::run(&inv);
+    let trace_path = work.path().join("trace.csv");
+    let version_text = std::fs::read_to_string(work.path().join("version.txt")).unwrap_or_default();
+    let kept = |w: WorkDir| w.finish();
+    match result {
+        Err(f) => {
+            let dir = kept(work);
+            Err(run_error(ENGINE, setup, &f, dir.as_deref()))
+        }
+        Ok(done) => {
+            let trace = match Trace::read_csv(&trace_path) {
+                Ok(t) => t,
+                Err(e) => {
+                    let dir = kept(work);
+                    return Err(engine_error(
+                        ENGINE,
+                        setup,
+                        format!("unreadable output: {e}"),
+                        &done.stderr,
+                        dir.as_deref(),
+                    ));
+                }
+            };
+            if trace.len() < 2 {
+                let dir = kept(work);
+                return Err(engine_error(
+                    ENGINE,
+                    setup,
+                    "unreadable output: the trace has fewer than two rows",
+                    &done.stderr,
+                    dir.as_deref(),
+                ));
+            }
+            let version = version_text
+                .split_whitespace()
+                .next()
+                .unwrap_or("unknown")
+                .to_string();
+            let provenance = Provenance {
+                engine: ENGINE.into(),
+                engine_version: version,
+                variant: opts.precision.name().into(),
+                script_sha256: generated.sha256(),
+                command: inv.display(),
+                date: super::today(),
+                declared: generated.declared.clone(),
+                crossdem_version: env!("CARGO_PKG_VERSION").into(),
+            };
+            Ok(ExternalRun {
+                trace,
+                wall: done.wall,
+                provenance,
+                workdir: kept(work),
+            })
+        }
+    }
+}

@@ -5,9 +5,9 @@ from yade.minieigenHP import Vector3
 import yade.config
 
 OUT = sys.argv[1]
-# The high-precision builds represent Real as mpmath.mpf: every scene number below is given as
-# decimal text and read at the build's precision, so a float128 run is the same scene, not the
-# double-rounded one.
+# The high-precision builds represent Real as mpmath.mpf. Every number below is the decimal
+# text of the double crossdem uses, read at the build's precision: a float128 run solves the
+# same problem (the same inputs) with less round-off, which is what a reference is for.
 HP = not isinstance(Vector3(1, 0, 0)[0], float)
 if HP:
     import mpmath

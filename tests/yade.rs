@@ -1,0 +1,318 @@
+//! YADE against the core (issue 3, "must show"). Live where YADE is installed (in CI it is:
+//! `.ci/run` installs it, and a missing YADE there fails these tests instead of skipping them);
+//! against the stored `reference/` traces otherwise, saying so loudly.
+
+use crossdem::adapters::{yade, AdapterOptions};
+use crossdem::cases;
+use crossdem::compare::{align, column_diff};
+use crossdem::reference::{live_or_stored, Source};
+use crossdem::run::{run_core, Engine, RunOptions};
+use crossdem::scene::Setup;
+use crossdem::trace::Trace;
+use crossdem::Error;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+fn reference_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("reference")
+}
+
+fn opts(adapter: AdapterOptions) -> RunOptions {
+    RunOptions {
+        adapter,
+        ..Default::default()
+    }
+}
+
+/// The YADE trace of a case and where it came from.
+fn yade_trace(setup: &Setup, adapter: AdapterOptions) -> (Trace, Source) {
+    let (trace, _, source) =
+        live_or_stored(setup, Engine::Yade, &opts(adapter), &reference_root()).unwrap();
+    eprintln!("=== {}: YADE trace source: {source} ===", setup.name);
+    if let Source::Stored { reason } = &source {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI must run YADE live, but: {reason}"
+        );
+        eprintln!("!!! YADE NOT RUN LIVE for {}: {reason}", setup.name);
+    }
+    (trace, source)
+}
+
+fn core_trace(setup: &Setup) -> Trace {
+    run_core(setup, &RunOptions::default()).unwrap().0
+}
+
+/// Step-by-step agreement of a drop: z(t) and the contact force over the whole run.
+fn check_drop(name: &str, adapter: AdapterOptions) -> Source {
+    let setup = cases::load(name).unwrap();
+    let core = core_trace(&setup);
+    let (yade, source) = yade_trace(&setup, adapter);
+    let al = align(&core, &yade);
+    assert!(al.pairs.len() >= yade.len() - 1, "times do not line up");
+    // Same law, same integrator once YADE starts from v(−dt/2): only round-off separates the
+    // two (measured 2.8e-14 m); 1e-9 m is the issue's bound and leaves five decades.
+    let z = column_diff(&core, &yade, &al, "ball.z", None).unwrap();
+    eprintln!(
+        "{name}: max |Δz| = {:.3e} m at t = {} s over {} rows ({source})",
+        z.max_abs, z.at, z.rows
+    );
+    assert!(
+        z.max_abs <= 1e-9,
+        "{name}: |Δz| = {:e} m at t = {}",
+        z.max_abs,
+        z.at
+    );
+    // Forces: round-off relative to the peak force (measured 1.1e-12); bound 1e-6 of the peak.
+    let f = column_diff(&core, &yade, &al, "floor.fn", None).unwrap();
+    let peak = core
+        .get("floor.fn")
+        .unwrap()
+        .iter()
+        .cloned()
+        .fold(0.0, f64::max);
+    eprintln!(
+        "{name}: max |Δf_n| = {:.3e} N, {:.3e} of the peak",
+        f.max_abs,
+        f.max_abs / peak
+    );
+    assert!(f.max_abs <= 1e-6 * peak, "{name}: |Δf| = {:e} N", f.max_abs);
+    // Energies: kinetic, potential and elastic terms to 1e-9 of E0.
+    let e0 = core.get("e_total").unwrap()[0];
+    for k in ["e_kin_trans", "e_pot", "e_el_normal", "e_total"] {
+        let d = column_diff(&core, &yade, &al, k, None).unwrap();
+        assert!(
+            d.max_abs <= 1e-9 * e0,
+            "{name} {k}: |Δ| = {:e} J",
+            d.max_abs
+        );
+    }
+    source
+}
+
+#[test]
+fn drop_elastic_matches_the_core() {
+    check_drop("drop-elastic", AdapterOptions::default());
+}
+
+#[test]
+fn drop_damped_matches_the_core() {
+    check_drop("drop-damped", AdapterOptions::default());
+}
+
+#[test]
+fn drop_damped_dissipation_matches_the_core() {
+    let setup = cases::load("drop-damped").unwrap();
+    let core = core_trace(&setup);
+    let (yade, _) = yade_trace(&setup, AdapterOptions::default());
+    let al = align(&core, &yade);
+    let e0 = core.get("e_total").unwrap()[0];
+    // The script books the dashpot's trapezoidal work exactly as the core does.
+    let d = column_diff(&core, &yade, &al, "e_diss_normal", None).unwrap();
+    assert!(d.max_abs <= 1e-9 * e0, "|Δ e_diss| = {:e} J", d.max_abs);
+}
+
+/// stack9 is chaotic: the two codes separate ×10 per 0.5 s from 1e-14 m (ENGINES.md §5), so
+/// positions are compared over the first 1.5 s only, where the separation is still ~1e-12 m.
+#[test]
+fn stack9_top_ball_and_energies_match_for_the_first_1_5_s() {
+    let setup = cases::load("stack9").unwrap();
+    let core = core_trace(&setup);
+    let (yade, source) = yade_trace(&setup, AdapterOptions::default());
+    let al = align(&core, &yade);
+    let window = Some((0.0, 1.5));
+    let z = column_diff(&core, &yade, &al, "top.z", window).unwrap();
+    eprintln!(
+        "stack9: max |Δz_top| = {:.3e} m over 0–1.5 s ({source})",
+        z.max_abs
+    );
+    assert!(
+        z.max_abs <= 1e-9,
+        "|Δz_top| = {:e} m at t = {}",
+        z.max_abs,
+        z.at
+    );
+    let e0 = core.get("e_total").unwrap()[0];
+    for k in [
+        "e_kin_trans",
+        "e_kin_rot",
+        "e_pot",
+        "e_el_normal",
+        "e_total",
+    ] {
+        let d = column_diff(&core, &yade, &al, k, window).unwrap();
+        assert!(d.max_abs <= 1e-9 * e0, "{k}: |Δ|/E0 = {:e}", d.max_abs / e0);
+    }
+}
+
+/// With YADE made unfindable, the same comparisons run against the stored references.
+#[test]
+fn stored_references_agree_with_the_core_when_yade_is_absent() {
+    let missing = AdapterOptions {
+        yade_python: Some("/nonexistent/python3".into()),
+        ..Default::default()
+    };
+    // (case, column, window): the same bounds as the live tests.
+    for (name, column, window) in [
+        ("drop-elastic", "ball.z", None),
+        ("drop-damped", "ball.z", None),
+        ("stack9", "top.z", Some((0.0, 1.5))),
+    ] {
+        let setup = cases::load(name).unwrap();
+        let (trace, _, source) = live_or_stored(
+            &setup,
+            Engine::Yade,
+            &opts(missing.clone()),
+            &reference_root(),
+        )
+        .unwrap();
+        eprintln!("=== {name}: source {source} ===");
+        assert!(matches!(source, Source::Stored { .. }), "{source}");
+        let core = core_trace(&setup);
+        let al = align(&core, &trace);
+        let z = column_diff(&core, &trace, &al, column, window).unwrap();
+        assert!(z.max_abs <= 1e-9, "{name}: stored |Δz| = {:e}", z.max_abs);
+        let e0 = core.get("e_total").unwrap()[0];
+        let e = column_diff(&core, &trace, &al, "e_total", window).unwrap();
+        assert!(
+            e.max_abs <= 1e-9 * e0,
+            "{name}: stored |ΔE| = {:e}",
+            e.max_abs
+        );
+    }
+}
+
+#[test]
+fn yade_opens_no_socket() {
+    let Ok(inst) = yade::locate(yade::Precision::Double, &AdapterOptions::from_env()) else {
+        assert!(std::env::var_os("CI").is_none(), "CI must have YADE");
+        eprintln!("!!! YADE NOT FOUND: socket test not run");
+        return;
+    };
+    let setup = cases::load("stack9").unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    yade::generate(&setup)
+        .unwrap()
+        .write_to(dir.path())
+        .unwrap();
+    let mut cmd = std::process::Command::new(&inst.python);
+    cmd.args(["script.py", "trace.csv"]).current_dir(dir.path());
+    for (k, v) in inst.env() {
+        cmd.env(k, v);
+    }
+    let mut child = cmd
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let fd_dir = format!("/proc/{}/fd", child.id());
+    let (mut polls, mut sockets) = (0, Vec::new());
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        if let Ok(entries) = std::fs::read_dir(&fd_dir) {
+            polls += 1;
+            for e in entries.flatten() {
+                if let Ok(target) = std::fs::read_link(e.path()) {
+                    let t = target.display().to_string();
+                    if t.starts_with("socket:") {
+                        sockets.push(t);
+                    }
+                }
+            }
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    assert!(status.success());
+    // The import alone takes ~1 s and the run ~3 s: the process was watched throughout.
+    assert!(polls > 20, "only {polls} polls");
+    assert!(sockets.is_empty(), "YADE opened sockets: {sockets:?}");
+    assert!(dir.path().join("trace.csv").exists());
+}
+
+#[test]
+fn a_missing_interpreter_is_reported_as_missing() {
+    let setup = cases::load("drop-elastic").unwrap();
+    let a = AdapterOptions {
+        yade_python: Some("/nonexistent/python3".into()),
+        ..Default::default()
+    };
+    let e = yade::run(&setup, &a).unwrap_err();
+    assert!(matches!(e, Error::EngineMissing { .. }), "{e}");
+    assert!(e.to_string().contains("/nonexistent/python3"), "{e}");
+}
+
+/// An interpreter without YADE's modules crashes at import: the error names the case and shows
+/// the end of stderr.
+#[test]
+fn a_crash_is_reported_with_the_stderr_tail() {
+    let setup = cases::load("drop-elastic").unwrap();
+    let empty = tempfile::tempdir().unwrap();
+    let a = AdapterOptions {
+        yade_python: Some("/usr/bin/python3".into()),
+        yade_modules: Some(empty.path().to_path_buf()),
+        ..Default::default()
+    };
+    if !Path::new("/usr/bin/python3").exists() {
+        eprintln!("!!! no /usr/bin/python3: crash test not run");
+        return;
+    }
+    let e = yade::run(&setup, &a).unwrap_err().to_string();
+    assert!(e.contains("crashed") && e.contains("`drop-elastic`"), "{e}");
+    assert!(e.contains("No module named 'yade'"), "{e}");
+}
+
+#[test]
+fn a_hung_run_is_killed_and_reported() {
+    let setup = cases::load("stack9").unwrap();
+    let Ok(_) = yade::locate(yade::Precision::Double, &AdapterOptions::from_env()) else {
+        assert!(std::env::var_os("CI").is_none(), "CI must have YADE");
+        eprintln!("!!! YADE NOT FOUND: timeout test not run");
+        return;
+    };
+    let a = AdapterOptions {
+        timeout: Some(Duration::from_millis(800)),
+        ..AdapterOptions::from_env()
+    };
+    let start = std::time::Instant::now();
+    let e = yade::run(&setup, &a).unwrap_err().to_string();
+    assert!(e.contains("hung") && e.contains("0.8 s"), "{e}");
+    assert!(start.elapsed() < Duration::from_secs(10));
+}
+
+/// A "YADE" that exits cleanly but writes garbage instead of a trace.
+#[test]
+fn garbled_output_is_reported_as_unreadable() {
+    let dir = tempfile::tempdir().unwrap();
+    let fake = dir.path().join("fake-python");
+    std::fs::write(
+        &fake,
+        "#!/bin/sh\nprintf 'not a trace\\n1,2,x\\n' > \"$2\"\n",
+    )
+    .unwrap();
+    {
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::set_permissions(&fake, std::fs::Permissions::from_mode(0o755)).unwrap();
+    }
+    let setup = cases::load("drop-elastic").unwrap();
+    let a = AdapterOptions {
+        yade_python: Some(fake),
+        ..Default::default()
+    };
+    let e = yade::run(&setup, &a).unwrap_err().to_string();
+    assert!(
+        e.contains("unreadable output") && e.contains("`drop-elastic`"),
+        "{e}"
+    );
+}
+
+#[test]
+fn what_yade_cannot_express_is_refused_with_the_reason() {
+    let c = cases::find("drop-damped").unwrap();
+    let mut f = crossdem::scene::parse_file(c.text, Path::new(c.file)).unwrap();
+    f.contacts[0].no_tension = false;
+    let s = crossdem::scene::validate(f, Path::new(c.file)).unwrap();
+    let e = yade::generate(&s).unwrap_err().to_string();
+    assert!(e.contains("always clamps"), "{e}");
+}

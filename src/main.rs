@@ -278,26 +278,43 @@ fn run_cli(cli: Cli) -> Result<ExitCode, Error> {
             let opts = RunOptions {
                 threads,
                 progress: true,
-                ..Default::default()
+                adapter: crossdem::adapters::AdapterOptions::from_env(),
             };
             let checks = verify::verify(&cases, &out, &opts)?;
             let fmt = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.6e}"));
             println!(
-                "{:<14} {:<20} {:<22} {:>14} {:>14} {:>12}  {:<28} verdict",
-                "case", "metric", "pair", "value", "reference", "|Δ|", "tolerance"
+                "{:<14} {:<24} {:<22} {:<7} {:>13} {:>13} {:>12}  {:<26} verdict",
+                "case", "metric", "pair", "source", "value", "reference", "|Δ|", "tolerance"
             );
             for c in &checks {
+                let source = if c.source.starts_with("stored") {
+                    "stored"
+                } else if c.source.starts_with("error") {
+                    "error"
+                } else {
+                    "live"
+                };
                 println!(
-                    "{:<14} {:<20} {:<22} {:>14} {:>14} {:>12}  {:<28} {}",
+                    "{:<14} {:<24} {:<22} {:<7} {:>13} {:>13} {:>12}  {:<26} {}",
                     c.case,
                     c.metric,
                     c.pair,
+                    source,
                     fmt(c.value),
                     fmt(c.reference),
                     fmt(c.difference),
                     c.tolerance,
                     if c.pass { "pass" } else { "FAIL" }
                 );
+            }
+            let mut notes: Vec<&str> = checks
+                .iter()
+                .filter(|c| c.source != "live")
+                .map(|c| c.source.as_str())
+                .collect();
+            notes.dedup();
+            for n in notes {
+                println!("note: {n}");
             }
             let failed = checks.iter().filter(|c| !c.pass).count();
             println!(

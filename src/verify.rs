@@ -1,14 +1,19 @@
 //! `crossdem verify`: every case's declared tolerances, checked.
 //!
-//! This first version holds the core to the exact solutions and to its own energy bounds; the
-//! reference engines join as adapters land (issues 3–5).
+//! The core always runs live. Another engine a tolerance names runs live where it is installed
+//! and is read from `reference/` where it is not; every check says which (`source`). The exact
+//! solutions and the core's own bounds are checked too. (Issue 5 adds the reports.)
 
 use crate::analytic::drop::{stack_e0, DropSolution};
 use crate::cases;
+use crate::compare::{align, column_diff};
 use crate::error::Result;
-use crate::run::{self, drop_params, RunOptions};
+use crate::reference::{live_or_stored, Source};
+use crate::run::{self, drop_params, Engine, RunOptions};
+use crate::scene::format::ToleranceSpec;
 use crate::scene::{ResolvedSummary, Setup};
 use crate::summary::Summary;
+use crate::trace::Trace;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -16,9 +21,12 @@ use std::path::Path;
 #[derive(Debug, Clone, Serialize)]
 pub struct Check {
     pub case: String,
+    /// A summary metric, or a trace column (with its window).
     pub metric: String,
-    /// "crossdem" for a bound, "crossdem vs analytic" for a comparison.
+    /// "crossdem" for a bound, "crossdem vs ENGINE" for a comparison.
     pub pair: String,
+    /// live, or stored (and why).
+    pub source: String,
     pub value: Option<f64>,
     pub reference: Option<f64>,
     pub difference: Option<f64>,
@@ -42,45 +50,126 @@ pub fn analytic_metrics(setup: &Setup) -> Option<BTreeMap<String, f64>> {
     None
 }
 
-pub fn check_case(setup: &Setup, core: &Summary) -> Vec<Check> {
+fn engine_named(name: &str) -> Option<Engine> {
+    match name {
+        "yade" => Some(Engine::Yade),
+        "liggghts" => Some(Engine::Liggghts),
+        "crossdem" => Some(Engine::Crossdem),
+        _ => None,
+    }
+}
+
+fn tolerance_text(t: &ToleranceSpec) -> String {
+    if let Some(max) = t.max {
+        return format!("≤ {max:e}");
+    }
+    let mut parts = Vec::new();
+    if let Some(a) = t.abs {
+        parts.push(format!("|Δ| ≤ {a:e}"));
+    }
+    if let Some(r) = t.rel {
+        parts.push(format!("|Δ|/|ref| ≤ {r:e}"));
+    }
+    parts.join(" and ")
+}
+
+fn within(t: &ToleranceSpec, d: f64, scale: f64) -> bool {
+    t.abs.is_none_or(|a| d <= a) && t.rel.is_none_or(|r| d <= r * scale)
+}
+
+/// Another engine's results for one case, fetched once.
+struct Other {
+    trace: Trace,
+    summary: Summary,
+    source: Source,
+}
+
+pub fn check_case(
+    setup: &Setup,
+    core: &(Trace, Summary),
+    opts: &RunOptions,
+    references: &Path,
+) -> Vec<Check> {
     let exact = analytic_metrics(setup);
+    let mut others: BTreeMap<String, std::result::Result<Other, String>> = BTreeMap::new();
     let mut out = Vec::new();
     for t in &setup.file.tolerances {
-        let value = core.metrics.get(&t.metric).copied().flatten();
+        let label = match (&t.metric, &t.quantity, t.window) {
+            (Some(m), _, _) => m.clone(),
+            (None, Some(q), Some([a, b])) => format!("{q} [{a}–{b} s]"),
+            (None, Some(q), None) => q.clone(),
+            _ => String::new(),
+        };
         let mut c = Check {
             case: setup.name.clone(),
-            metric: t.metric.clone(),
+            metric: label,
             pair: "crossdem".into(),
-            value,
+            source: "live".into(),
+            value: None,
             reference: None,
             difference: None,
-            tolerance: String::new(),
+            tolerance: tolerance_text(t),
             pass: false,
             reason: t.reason.clone(),
         };
-        if let Some(max) = t.max {
-            c.tolerance = format!("≤ {max:e}");
-            c.pass = value.is_some_and(|v| v <= max);
-        } else if let Some(against) = &t.against {
-            c.pair = format!("crossdem vs {against}");
-            let reference = match against.as_str() {
-                "analytic" => exact.as_ref().and_then(|m| m.get(&t.metric).copied()),
-                _ => None,
-            };
-            c.reference = reference;
-            let mut parts = Vec::new();
-            if let Some(a) = t.abs {
-                parts.push(format!("|Δ| ≤ {a:e}"));
+        let core_metric = |m: &str| core.1.metrics.get(m).copied().flatten();
+        match (&t.against, t.max) {
+            (None, Some(max)) => {
+                c.value = t.metric.as_deref().and_then(core_metric);
+                c.pass = c.value.is_some_and(|v| v <= max);
             }
-            if let Some(r) = t.rel {
-                parts.push(format!("|Δ|/|ref| ≤ {r:e}"));
+            (Some(against), _) if against == "analytic" => {
+                c.pair = "crossdem vs analytic".into();
+                let m = t.metric.as_deref().unwrap_or("");
+                c.value = core_metric(m);
+                c.reference = exact.as_ref().and_then(|e| e.get(m).copied());
+                if let (Some(v), Some(r)) = (c.value, c.reference) {
+                    let d = (v - r).abs();
+                    c.difference = Some(d);
+                    c.pass = within(t, d, r.abs());
+                }
             }
-            c.tolerance = parts.join(" and ");
-            if let (Some(v), Some(r)) = (value, reference) {
-                let d = (v - r).abs();
-                c.difference = Some(d);
-                c.pass = t.abs.is_none_or(|a| d <= a) && t.rel.is_none_or(|rel| d <= rel * r.abs());
+            (Some(against), _) => {
+                c.pair = format!("crossdem vs {against}");
+                let other = others.entry(against.clone()).or_insert_with(|| {
+                    let engine = engine_named(against).ok_or("unknown engine")?;
+                    live_or_stored(setup, engine, opts, references)
+                        .map(|(trace, summary, source)| Other {
+                            trace,
+                            summary,
+                            source,
+                        })
+                        .map_err(|e| e.to_string())
+                });
+                match other {
+                    Err(e) => {
+                        // An engine that crashed or whose reference is missing fails its checks
+                        // with the reason; the other cases and engines go on.
+                        c.source = format!("error: {e}");
+                    }
+                    Ok(o) => {
+                        c.source = o.source.to_string();
+                        if let Some(q) = &t.quantity {
+                            let al = align(&core.0, &o.trace);
+                            let window = t.window.map(|[a, b]| (a, b));
+                            if let Some(d) = column_diff(&core.0, &o.trace, &al, q, window) {
+                                c.difference = Some(d.max_abs);
+                                c.reference = Some(d.scale);
+                                c.pass = within(t, d.max_abs, d.scale);
+                            }
+                        } else if let Some(m) = &t.metric {
+                            c.value = core_metric(m);
+                            c.reference = o.summary.metrics.get(m).copied().flatten();
+                            if let (Some(v), Some(r)) = (c.value, c.reference) {
+                                let d = (v - r).abs();
+                                c.difference = Some(d);
+                                c.pass = within(t, d, r.abs());
+                            }
+                        }
+                    }
+                }
             }
+            (None, None) => {}
         }
         out.push(c);
     }
@@ -98,17 +187,23 @@ pub fn verify(names: &[String], out: &Path, opts: &RunOptions) -> Result<Vec<Che
     } else {
         names.to_vec()
     };
+    let references = Path::new(env!("CARGO_MANIFEST_DIR")).join("reference");
+    let references = if Path::new("reference").is_dir() {
+        Path::new("reference").to_path_buf()
+    } else {
+        references
+    };
     let mut checks = Vec::new();
     for name in &names {
         let setup = cases::load(name)?;
         let dir = out.join(&setup.name);
-        let (trace, summary) = run::run_core(&setup, opts)?;
-        run::write_outputs(&dir, &trace, &summary)?;
+        let core = run::run_core(&setup, opts)?;
+        run::write_outputs(&dir, &core.0, &core.1)?;
         if drop_params(&setup).is_ok() {
             let (atrace, asummary) = run::run_analytic(&setup)?;
             run::write_outputs(&dir, &atrace, &asummary)?;
         }
-        checks.extend(check_case(&setup, &summary));
+        checks.extend(check_case(&setup, &core, opts, &references));
     }
     let json = serde_json::to_string_pretty(&checks).expect("checks serialise");
     crate::trace::write_atomic(&out.join("verify.json"), format!("{json}\n").as_bytes())?;

@@ -56,13 +56,18 @@ pub struct SceneFile {
     pub tolerances: Vec<ToleranceSpec>,
 }
 
-/// One acceptance check on a summary metric. Either `max` (an upper bound on the metric itself)
-/// or `against` with `abs` and/or `rel` (a bound on the difference to another engine's value).
+/// One acceptance check, on a summary metric (`metric`) or on a trace column compared row by
+/// row (`quantity`, optionally over a time `window`). Either `max` (an upper bound on the metric
+/// itself) or `against` with `abs` and/or `rel` (a bound on the difference to another engine;
+/// for a quantity, `rel` is relative to the largest |value| of the other engine's column).
 /// `reason` is mandatory: a tolerance without a written reason is not accepted.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ToleranceSpec {
-    pub metric: String,
+    pub metric: Option<String>,
+    pub quantity: Option<String>,
+    /// [t0, t1] in s: compare the quantity only there (chaotic cases: the early window).
+    pub window: Option<[f64; 2]>,
     /// The engine compared with: `analytic` (later also `yade`, `liggghts`).
     pub against: Option<String>,
     pub abs: Option<f64>,

@@ -719,11 +719,40 @@ pub(super) fn validate(f: SceneFile, path: &Path) -> Result<Setup, SceneError> {
 
     for (i, t) in f.tolerances.iter().enumerate() {
         let p = format!("tolerances[{i}]");
-        if t.metric.trim().is_empty() {
-            return Err(c.err(
-                format!("{p}.metric"),
-                "must not be empty; name a metric of the case's summary",
-            ));
+        match (&t.metric, &t.quantity) {
+            (Some(m), None) if m.trim().is_empty() => {
+                return Err(c.err(
+                    format!("{p}.metric"),
+                    "must not be empty; name a metric of the case's summary",
+                ))
+            }
+            (Some(_), None) => {}
+            (None, Some(q)) => {
+                if q.trim().is_empty() {
+                    return Err(c.err(
+                        format!("{p}.quantity"),
+                        "must not be empty; name a trace column",
+                    ));
+                }
+                if t.against.is_none() {
+                    return Err(c.err(
+                        format!("{p}.against"),
+                        "a quantity is compared with another engine: give `against`",
+                    ));
+                }
+            }
+            _ => return Err(c.err(
+                p.clone(),
+                "give exactly one of `metric` (a summary value) and `quantity` (a trace column)",
+            )),
+        }
+        if let Some([a, b]) = t.window {
+            if !(a.is_finite() && b.is_finite() && a <= b) {
+                return Err(c.err(
+                    format!("{p}.window"),
+                    format!("must be [t0, t1] with t0 ≤ t1, finite, in s; got [{a}, {b}]"),
+                ));
+            }
         }
         if t.reason.trim().is_empty() {
             return Err(c.err(

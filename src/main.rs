@@ -280,13 +280,14 @@ fn run_cli(cli: Cli) -> Result<ExitCode, Error> {
                 progress: true,
                 adapter: crossdem::adapters::AdapterOptions::from_env(),
             };
-            let checks = verify::verify(&cases, &out, &opts)?;
+            let report = verify::verify(&cases, &out, &opts)?;
+            let checks: Vec<&verify::Check> = report.checks().collect();
             let fmt = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.6e}"));
             println!(
                 "{:<14} {:<24} {:<22} {:<7} {:>13} {:>13} {:>12}  {:<26} verdict",
                 "case", "metric", "pair", "source", "value", "reference", "|Δ|", "tolerance"
             );
-            for c in &checks {
+            for c in checks.iter() {
                 let source = if c.source.starts_with("stored") {
                     "stored"
                 } else if c.source.starts_with("error") {
@@ -324,11 +325,12 @@ fn run_cli(cli: Cli) -> Result<ExitCode, Error> {
                 failed,
                 out.join("verify.json").display()
             );
-            Ok(if failed == 0 {
-                ExitCode::SUCCESS
-            } else {
-                ExitCode::from(1)
-            })
+            for c in &report.cases {
+                for (engine, e) in &c.errors {
+                    eprintln!("crossdem: error: {}: {engine}: {e}", c.case);
+                }
+            }
+            Ok(ExitCode::from(report.exit_code()))
         }
     }
 }

@@ -123,6 +123,15 @@ impl std::fmt::Display for Source {
     }
 }
 
+/// An engine's results for one case, with where they came from.
+#[derive(Debug, Clone)]
+pub struct Obtained {
+    pub trace: Trace,
+    pub summary: Summary,
+    pub source: Source,
+    pub provenance: Option<crate::adapters::Provenance>,
+}
+
 /// The engine's trace and summary: live where the engine is installed, else the stored
 /// reference. Only a *missing* engine falls back; a crash or a hang is an error, never hidden
 /// behind a stored trace.
@@ -131,18 +140,24 @@ pub fn live_or_stored(
     engine: Engine,
     opts: &RunOptions,
     root: &Path,
-) -> Result<(Trace, Summary, Source)> {
+) -> Result<Obtained> {
     match run::run(setup, engine, opts) {
-        Ok(o) => Ok((o.trace, o.summary, Source::Live)),
+        Ok(o) => Ok(Obtained {
+            trace: o.trace,
+            summary: o.summary,
+            source: Source::Live,
+            provenance: o.provenance,
+        }),
         Err(Error::EngineMissing { why, .. }) => {
             let s = load(root, &setup.name, engine)?;
-            Ok((
-                s.trace,
-                s.summary,
-                Source::Stored {
+            Ok(Obtained {
+                trace: s.trace,
+                summary: s.summary,
+                source: Source::Stored {
                     reason: format!("{} not found: {why}", engine.name()),
                 },
-            ))
+                provenance: Some(s.meta.provenance),
+            })
         }
         Err(e) => Err(e),
     }

@@ -8,7 +8,7 @@ use crate::analytic::drop::{stack_e0, DropSolution};
 use crate::cases;
 use crate::compare::{align, column_diff};
 use crate::error::Result;
-use crate::reference::{live_or_stored, Source};
+use crate::reference::live_or_stored;
 use crate::run::{self, drop_params, Engine, RunOptions};
 use crate::scene::format::ToleranceSpec;
 use crate::scene::{ResolvedSummary, Setup};
@@ -77,11 +77,50 @@ fn within(t: &ToleranceSpec, d: f64, scale: f64) -> bool {
     t.abs.is_none_or(|a| d <= a) && t.rel.is_none_or(|r| d <= r * scale)
 }
 
-/// Another engine's results for one case, fetched once.
-struct Other {
-    trace: Trace,
-    summary: Summary,
-    source: Source,
+/// One engine's results in a verification run.
+#[derive(Debug, Clone)]
+pub struct EngineResult {
+    pub engine: String,
+    /// live, or stored (and why).
+    pub source: String,
+    pub version: String,
+    pub trace: Trace,
+    pub summary: Summary,
+}
+
+/// Everything verify learnt about one case.
+#[derive(Debug, Clone)]
+pub struct CaseResult {
+    pub case: String,
+    pub description: String,
+    /// crossdem first, then analytic (if any), then the reference engines the tolerances name.
+    pub engines: Vec<EngineResult>,
+    pub checks: Vec<Check>,
+    /// Engines that could not be obtained, with the error.
+    pub errors: Vec<(String, String)>,
+}
+
+/// The whole verification run, input to the reports.
+#[derive(Debug, Clone)]
+pub struct VerifyReport {
+    pub crossdem_version: String,
+    pub cases: Vec<CaseResult>,
+}
+
+impl VerifyReport {
+    pub fn checks(&self) -> impl Iterator<Item = &Check> {
+        self.cases.iter().flat_map(|c| c.checks.iter())
+    }
+    /// 0 all within tolerance, 1 a check out of tolerance, 2 an engine error.
+    pub fn exit_code(&self) -> u8 {
+        if self.cases.iter().any(|c| !c.errors.is_empty()) {
+            2
+        } else if self.checks().any(|c| !c.pass) {
+            1
+        } else {
+            0
+        }
+    }
 }
 
 pub fn check_case(
@@ -89,9 +128,10 @@ pub fn check_case(
     core: &(Trace, Summary),
     opts: &RunOptions,
     references: &Path,
-) -> Vec<Check> {
+) -> (Vec<Check>, Vec<EngineResult>, Vec<(String, String)>) {
     let exact = analytic_metrics(setup);
-    let mut others: BTreeMap<String, std::result::Result<Other, String>> = BTreeMap::new();
+    let mut others: BTreeMap<String, std::result::Result<crate::reference::Obtained, String>> =
+        BTreeMap::new();
     let mut out = Vec::new();
     for t in &setup.file.tolerances {
         let label = match (&t.metric, &t.quantity, t.window) {
@@ -133,13 +173,7 @@ pub fn check_case(
                 c.pair = format!("crossdem vs {against}");
                 let other = others.entry(against.clone()).or_insert_with(|| {
                     let engine = engine_named(against).ok_or("unknown engine")?;
-                    live_or_stored(setup, engine, opts, references)
-                        .map(|(trace, summary, source)| Other {
-                            trace,
-                            summary,
-                            source,
-                        })
-                        .map_err(|e| e.to_string())
+                    live_or_stored(setup, engine, opts, references).map_err(|e| e.to_string())
                 });
                 match other {
                     Err(e) => {
@@ -173,12 +207,28 @@ pub fn check_case(
         }
         out.push(c);
     }
-    out
+    let mut engines = Vec::new();
+    let mut errors = Vec::new();
+    for (name, o) in others {
+        match o {
+            Ok(o) => engines.push(EngineResult {
+                engine: name,
+                source: o.source.to_string(),
+                version: o.provenance.map_or("unknown".into(), |p| {
+                    format!("{} ({})", p.engine_version, p.variant)
+                }),
+                trace: o.trace,
+                summary: o.summary,
+            }),
+            Err(e) => errors.push((name, e)),
+        }
+    }
+    (out, engines, errors)
 }
 
 /// Runs the named cases (all canonical ones if empty) and checks them; writes each run's
 /// outputs under `out/<case>/` and the checks to `out/verify.json`.
-pub fn verify(names: &[String], out: &Path, opts: &RunOptions) -> Result<Vec<Check>> {
+pub fn verify(names: &[String], out: &Path, opts: &RunOptions) -> Result<VerifyReport> {
     let names: Vec<String> = if names.is_empty() {
         cases::CANONICAL
             .iter()
@@ -193,19 +243,48 @@ pub fn verify(names: &[String], out: &Path, opts: &RunOptions) -> Result<Vec<Che
     } else {
         references
     };
-    let mut checks = Vec::new();
+    let mut report = VerifyReport {
+        crossdem_version: env!("CARGO_PKG_VERSION").into(),
+        cases: Vec::new(),
+    };
     for name in &names {
         let setup = cases::load(name)?;
         let dir = out.join(&setup.name);
         let core = run::run_core(&setup, opts)?;
         run::write_outputs(&dir, &core.0, &core.1)?;
+        let mut engines = vec![EngineResult {
+            engine: "crossdem".into(),
+            source: "live".into(),
+            version: env!("CARGO_PKG_VERSION").into(),
+            trace: core.0.clone(),
+            summary: core.1.clone(),
+        }];
         if drop_params(&setup).is_ok() {
             let (atrace, asummary) = run::run_analytic(&setup)?;
             run::write_outputs(&dir, &atrace, &asummary)?;
+            engines.push(EngineResult {
+                engine: "analytic".into(),
+                source: "live".into(),
+                version: "exact".into(),
+                trace: atrace,
+                summary: asummary,
+            });
         }
-        checks.extend(check_case(&setup, &core, opts, &references));
+        let (checks, others, errors) = check_case(&setup, &core, opts, &references);
+        for o in &others {
+            run::write_outputs(&dir, &o.trace, &o.summary)?;
+        }
+        engines.extend(others);
+        report.cases.push(CaseResult {
+            case: setup.name.clone(),
+            description: setup.description.clone(),
+            engines,
+            checks,
+            errors,
+        });
     }
+    let checks: Vec<&Check> = report.checks().collect();
     let json = serde_json::to_string_pretty(&checks).expect("checks serialise");
     crate::trace::write_atomic(&out.join("verify.json"), format!("{json}\n").as_bytes())?;
-    Ok(checks)
+    Ok(report)
 }

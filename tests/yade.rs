@@ -26,8 +26,8 @@ fn opts(adapter: AdapterOptions) -> RunOptions {
 
 /// The YADE trace of a case and where it came from.
 fn yade_trace(setup: &Setup, adapter: AdapterOptions) -> (Trace, Source) {
-    let (trace, _, source) =
-        live_or_stored(setup, Engine::Yade, &opts(adapter), &reference_root()).unwrap();
+    let o = live_or_stored(setup, Engine::Yade, &opts(adapter), &reference_root()).unwrap();
+    let (trace, source) = (o.trace, o.source);
     eprintln!("=== {}: YADE trace source: {source} ===", setup.name);
     if let Source::Stored { reason } = &source {
         assert!(

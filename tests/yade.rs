@@ -159,13 +159,14 @@ fn stored_references_agree_with_the_core_when_yade_is_absent() {
         ("stack9", "top.z", Some((0.0, 1.5))),
     ] {
         let setup = cases::load(name).unwrap();
-        let (trace, _, source) = live_or_stored(
+        let o = live_or_stored(
             &setup,
             Engine::Yade,
             &opts(missing.clone()),
             &reference_root(),
         )
         .unwrap();
+        let (trace, source) = (o.trace, o.source);
         eprintln!("=== {name}: source {source} ===");
         assert!(matches!(source, Source::Stored { .. }), "{source}");
         let core = core_trace(&setup);

@@ -11,6 +11,7 @@ pub mod compare;
 pub mod dem;
 pub mod error;
 pub mod reference;
+pub mod report;
 pub mod run;
 pub mod scene;
 pub mod summary;

@@ -281,6 +281,7 @@ fn run_cli(cli: Cli) -> Result<ExitCode, Error> {
                 adapter: crossdem::adapters::AdapterOptions::from_env(),
             };
             let report = verify::verify(&cases, &out, &opts)?;
+            crossdem::report::write_all(&out, &report)?;
             let checks: Vec<&verify::Check> = report.checks().collect();
             let fmt = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.6e}"));
             println!(

@@ -53,6 +53,46 @@ pub struct ColumnDiff {
     pub rms: f64,
 }
 
+/// A bound on |Δ| that may grow with time: `abs` at t = 0 (or `rel`·scale), multiplied by 10
+/// every `decade_s` seconds when that is given (chaotic cases, ENGINES.md §5).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bound {
+    pub abs: Option<f64>,
+    pub rel: Option<f64>,
+    pub decade_s: Option<f64>,
+}
+
+impl Bound {
+    /// The bound at time t for a column whose scale (max |reference|) is `scale`.
+    pub fn at(&self, t: f64, scale: f64) -> f64 {
+        let base = match (self.abs, self.rel) {
+            (Some(a), Some(r)) => a.min(r * scale),
+            (Some(a), None) => a,
+            (None, Some(r)) => r * scale,
+            (None, None) => f64::INFINITY,
+        };
+        base * self.decade_s.map_or(1.0, |d| 10f64.powf(t / d))
+    }
+}
+
+/// The first aligned time (in `window`) at which |Δ| of `name` exceeds the bound, if any.
+pub fn first_exceeding(
+    a: &Trace,
+    b: &Trace,
+    al: &Alignment,
+    name: &str,
+    window: Option<(f64, f64)>,
+    bound: &Bound,
+    scale: f64,
+) -> Option<f64> {
+    let (va, vb, t) = (a.get(name)?, b.get(name)?, a.time());
+    al.pairs
+        .iter()
+        .filter(|&&(i, _)| window.is_none_or(|(lo, hi)| t[i] >= lo && t[i] <= hi))
+        .find(|&&(i, j)| (va[i] - vb[j]).abs() > bound.at(t[i], scale))
+        .map(|&(i, _)| t[i])
+}
+
 /// Differences of column `name` over the aligned rows with t in `window` (inclusive).
 pub fn column_diff(
     a: &Trace,

@@ -113,6 +113,9 @@ enum Command {
         out: PathBuf,
         #[arg(long)]
         threads: Option<usize>,
+        /// Stored references to fall back on (default: ./reference).
+        #[arg(long)]
+        references: Option<PathBuf>,
     },
 }
 
@@ -274,13 +277,15 @@ fn run_cli(cli: Cli) -> Result<ExitCode, Error> {
             cases,
             out,
             threads,
+            references,
         } => {
             let opts = RunOptions {
                 threads,
                 progress: true,
                 adapter: crossdem::adapters::AdapterOptions::from_env(),
             };
-            let report = verify::verify(&cases, &out, &opts)?;
+            let references = references.unwrap_or_else(verify::default_references);
+            let report = verify::verify(&cases, &out, &opts, &references)?;
             crossdem::report::write_all(&out, &report)?;
             let checks: Vec<&verify::Check> = report.checks().collect();
             let fmt = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.6e}"));
@@ -308,6 +313,23 @@ fn run_cli(cli: Cli) -> Result<ExitCode, Error> {
                     c.tolerance,
                     if c.pass { "pass" } else { "FAIL" }
                 );
+            }
+            for c in checks.iter().filter(|c| !c.pass) {
+                match (c.expected_disagreement, c.first_exceeded_at) {
+                    (true, _) => println!(
+                        "FAIL {} {} {}: listed as an expected disagreement but within {} now: \
+                         update the list",
+                        c.case, c.pair, c.metric, c.tolerance
+                    ),
+                    (false, Some(t)) => println!(
+                        "FAIL {} {} {}: tolerance {} first exceeded at t = {t} s ({})",
+                        c.case, c.pair, c.metric, c.tolerance, c.reason
+                    ),
+                    (false, None) => println!(
+                        "FAIL {} {} {}: {} (value {:?}, reference {:?}; {})",
+                        c.case, c.pair, c.metric, c.tolerance, c.value, c.reference, c.reason
+                    ),
+                }
             }
             let mut notes: Vec<&str> = checks
                 .iter()

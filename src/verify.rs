@@ -6,7 +6,7 @@
 
 use crate::analytic::drop::{stack_e0, DropSolution};
 use crate::cases;
-use crate::compare::{align, column_diff};
+use crate::compare::{align, column_diff, first_exceeding, Bound};
 use crate::error::Result;
 use crate::reference::live_or_stored;
 use crate::run::{self, drop_params, Engine, RunOptions};
@@ -14,6 +14,7 @@ use crate::scene::format::ToleranceSpec;
 use crate::scene::{ResolvedSummary, Setup};
 use crate::summary::Summary;
 use crate::trace::Trace;
+use rayon::prelude::*;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -32,6 +33,10 @@ pub struct Check {
     pub difference: Option<f64>,
     pub tolerance: String,
     pub pass: bool,
+    /// For a quantity: the first time the bound was exceeded.
+    pub first_exceeded_at: Option<f64>,
+    /// The check is a listed, expected disagreement (its verdict is inverted).
+    pub expected_disagreement: bool,
     pub reason: String,
 }
 
@@ -70,7 +75,14 @@ fn tolerance_text(t: &ToleranceSpec) -> String {
     if let Some(r) = t.rel {
         parts.push(format!("|Δ|/|ref| ≤ {r:e}"));
     }
-    parts.join(" and ")
+    let mut s = parts.join(" and ");
+    if let Some(d) = t.growth_decade_s {
+        s.push_str(&format!(", ×10 per {d} s"));
+    }
+    if t.expected_disagreement {
+        s = format!("expected to exceed {s}");
+    }
+    s
 }
 
 fn within(t: &ToleranceSpec, d: f64, scale: f64) -> bool {
@@ -150,6 +162,8 @@ pub fn check_case(
             difference: None,
             tolerance: tolerance_text(t),
             pass: false,
+            first_exceeded_at: None,
+            expected_disagreement: t.expected_disagreement,
             reason: t.reason.clone(),
         };
         let core_metric = |m: &str| core.1.metrics.get(m).copied().flatten();
@@ -187,9 +201,17 @@ pub fn check_case(
                             let al = align(&core.0, &o.trace);
                             let window = t.window.map(|[a, b]| (a, b));
                             if let Some(d) = column_diff(&core.0, &o.trace, &al, q, window) {
+                                let bound = Bound {
+                                    abs: t.abs,
+                                    rel: t.rel,
+                                    decade_s: t.growth_decade_s,
+                                };
                                 c.difference = Some(d.max_abs);
                                 c.reference = Some(d.scale);
-                                c.pass = within(t, d.max_abs, d.scale);
+                                c.first_exceeded_at = first_exceeding(
+                                    &core.0, &o.trace, &al, q, window, &bound, d.scale,
+                                );
+                                c.pass = c.first_exceeded_at.is_none();
                             }
                         } else if let Some(m) = &t.metric {
                             c.value = core_metric(m);
@@ -204,6 +226,10 @@ pub fn check_case(
                 }
             }
             (None, None) => {}
+        }
+        if c.expected_disagreement && c.difference.is_some() {
+            // A listed disagreement that disappeared fails, so the list stays true.
+            c.pass = !c.pass;
         }
         out.push(c);
     }
@@ -228,7 +254,58 @@ pub fn check_case(
 
 /// Runs the named cases (all canonical ones if empty) and checks them; writes each run's
 /// outputs under `out/<case>/` and the checks to `out/verify.json`.
-pub fn verify(names: &[String], out: &Path, opts: &RunOptions) -> Result<VerifyReport> {
+fn verify_case(name: &str, out: &Path, opts: &RunOptions, references: &Path) -> Result<CaseResult> {
+    let setup = cases::load(name)?;
+    let dir = out.join(&setup.name);
+    let core = run::run_core(&setup, opts)?;
+    run::write_outputs(&dir, &core.0, &core.1)?;
+    let mut engines = vec![EngineResult {
+        engine: "crossdem".into(),
+        source: "live".into(),
+        version: env!("CARGO_PKG_VERSION").into(),
+        trace: core.0.clone(),
+        summary: core.1.clone(),
+    }];
+    if drop_params(&setup).is_ok() {
+        let (atrace, asummary) = run::run_analytic(&setup)?;
+        run::write_outputs(&dir, &atrace, &asummary)?;
+        engines.push(EngineResult {
+            engine: "analytic".into(),
+            source: "live".into(),
+            version: "exact".into(),
+            trace: atrace,
+            summary: asummary,
+        });
+    }
+    let (checks, others, errors) = check_case(&setup, &core, opts, references);
+    for o in &others {
+        run::write_outputs(&dir, &o.trace, &o.summary)?;
+    }
+    engines.extend(others);
+    Ok(CaseResult {
+        case: setup.name.clone(),
+        description: setup.description.clone(),
+        engines,
+        checks,
+        errors,
+    })
+}
+
+/// The stored references: `./reference` when run from a checkout, else the crate's own.
+pub fn default_references() -> std::path::PathBuf {
+    if Path::new("reference").is_dir() {
+        Path::new("reference").to_path_buf()
+    } else {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("reference")
+    }
+}
+
+pub fn verify(
+    names: &[String],
+    out: &Path,
+    opts: &RunOptions,
+    references: &Path,
+) -> Result<VerifyReport> {
     let names: Vec<String> = if names.is_empty() {
         cases::CANONICAL
             .iter()
@@ -237,51 +314,38 @@ pub fn verify(names: &[String], out: &Path, opts: &RunOptions) -> Result<VerifyR
     } else {
         names.to_vec()
     };
-    let references = Path::new(env!("CARGO_MANIFEST_DIR")).join("reference");
-    let references = if Path::new("reference").is_dir() {
-        Path::new("reference").to_path_buf()
+    // Independent cases run in parallel; each case's own engines run one after another.
+    let bar = if opts.progress && std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+        let pb = indicatif::ProgressBar::new(names.len() as u64);
+        pb.set_style(
+            indicatif::ProgressStyle::with_template("verify [{bar:30}] {pos}/{len} cases {msg}")
+                .expect("static template")
+                .progress_chars("=> "),
+        );
+        pb
     } else {
-        references
+        indicatif::ProgressBar::hidden()
     };
+    let inner = RunOptions {
+        progress: false,
+        ..opts.clone()
+    };
+    let results: Vec<Result<CaseResult>> = names
+        .par_iter()
+        .map(|name| {
+            let r = verify_case(name, out, &inner, references);
+            bar.inc(1);
+            bar.set_message(name.clone());
+            r
+        })
+        .collect();
+    bar.finish_and_clear();
     let mut report = VerifyReport {
         crossdem_version: env!("CARGO_PKG_VERSION").into(),
         cases: Vec::new(),
     };
-    for name in &names {
-        let setup = cases::load(name)?;
-        let dir = out.join(&setup.name);
-        let core = run::run_core(&setup, opts)?;
-        run::write_outputs(&dir, &core.0, &core.1)?;
-        let mut engines = vec![EngineResult {
-            engine: "crossdem".into(),
-            source: "live".into(),
-            version: env!("CARGO_PKG_VERSION").into(),
-            trace: core.0.clone(),
-            summary: core.1.clone(),
-        }];
-        if drop_params(&setup).is_ok() {
-            let (atrace, asummary) = run::run_analytic(&setup)?;
-            run::write_outputs(&dir, &atrace, &asummary)?;
-            engines.push(EngineResult {
-                engine: "analytic".into(),
-                source: "live".into(),
-                version: "exact".into(),
-                trace: atrace,
-                summary: asummary,
-            });
-        }
-        let (checks, others, errors) = check_case(&setup, &core, opts, &references);
-        for o in &others {
-            run::write_outputs(&dir, &o.trace, &o.summary)?;
-        }
-        engines.extend(others);
-        report.cases.push(CaseResult {
-            case: setup.name.clone(),
-            description: setup.description.clone(),
-            engines,
-            checks,
-            errors,
-        });
+    for r in results {
+        report.cases.push(r?);
     }
     let checks: Vec<&Check> = report.checks().collect();
     let json = serde_json::to_string_pretty(&checks).expect("checks serialise");

@@ -73,6 +73,12 @@ pub struct ToleranceSpec {
     pub abs: Option<f64>,
     pub rel: Option<f64>,
     pub max: Option<f64>,
+    /// For a quantity: the bound grows ×10 every this many seconds (chaotic cases).
+    pub growth_decade_s: Option<f64>,
+    /// A known, explained disagreement: the check passes when the bound is *exceeded* and fails
+    /// when the engines agree, so that the list of expected disagreements stays true.
+    #[serde(default)]
+    pub expected_disagreement: bool,
     pub reason: String,
 }
 

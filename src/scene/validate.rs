@@ -746,6 +746,15 @@ pub(super) fn validate(f: SceneFile, path: &Path) -> Result<Setup, SceneError> {
                 "give exactly one of `metric` (a summary value) and `quantity` (a trace column)",
             )),
         }
+        if let Some(d) = t.growth_decade_s {
+            c.positive(&format!("{p}.growth_decade_s"), d, "s")?;
+            if t.quantity.is_none() {
+                return Err(c.err(
+                    format!("{p}.growth_decade_s"),
+                    "a growing bound applies to a quantity (a trace column), not a metric",
+                ));
+            }
+        }
         if let Some([a, b]) = t.window {
             if !(a.is_finite() && b.is_finite() && a <= b) {
                 return Err(c.err(

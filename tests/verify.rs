@@ -1,0 +1,106 @@
+//! `crossdem verify` end to end: exit codes, sources, and a perturbed engine caught.
+
+use crossdem::cases;
+use crossdem::reference::Meta;
+use crossdem::run::{run_core, RunOptions};
+use crossdem::scene;
+use std::path::Path;
+use std::process::Command;
+
+fn crossdem(args: &[&str], envs: &[(&str, &str)]) -> (Option<i32>, String) {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_crossdem"));
+    c.args(args);
+    for (k, v) in envs {
+        c.env(k, v);
+    }
+    let o = c.output().unwrap();
+    (
+        o.status.code(),
+        format!(
+            "{}{}",
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr)
+        ),
+    )
+}
+
+/// A "YADE" whose contact stiffness is 1 % off: its reference is the core run with
+/// k_n × 1.01. Verify must exit 1 and name the case, the pair, the quantity and the first time
+/// the tolerance broke (at the first impact, t ≈ 0.226 s).
+#[test]
+fn a_one_percent_stiffer_engine_fails_verify_at_the_first_impact() {
+    let refs = tempfile::tempdir().unwrap();
+    let c = cases::find("drop-damped").unwrap();
+    let mut f = scene::parse_file(c.text, Path::new(c.file)).unwrap();
+    match &mut f.contacts[0].normal {
+        scene::format::NormalSpec::Linear { kn } => *kn *= 1.01,
+    }
+    let perturbed = scene::validate(f, Path::new(c.file)).unwrap();
+    let (trace, summary) = run_core(&perturbed, &RunOptions::default()).unwrap();
+    let dir = refs.path().join("drop-damped").join("yade");
+    trace.write_csv(&dir.join("trace.csv")).unwrap();
+    std::fs::write(
+        dir.join("summary.json"),
+        serde_json::to_string(&summary).unwrap(),
+    )
+    .unwrap();
+    let stored = crossdem::reference::load(
+        Path::new("reference"),
+        "drop-damped",
+        crossdem::run::Engine::Yade,
+    )
+    .unwrap();
+    let meta = Meta {
+        provenance: crossdem::adapters::Provenance {
+            engine_version: "perturbed: crossdem with k_n × 1.01".into(),
+            ..stored.meta.provenance
+        },
+        ..stored.meta
+    };
+    std::fs::write(dir.join("meta.json"), serde_json::to_string(&meta).unwrap()).unwrap();
+
+    let out = tempfile::tempdir().unwrap();
+    let (code, text) = crossdem(
+        &[
+            "verify",
+            "drop-damped",
+            "--out",
+            out.path().to_str().unwrap(),
+            "--references",
+            refs.path().to_str().unwrap(),
+        ],
+        &[("CROSSDEM_YADE_PYTHON", "/nonexistent/python3")],
+    );
+    assert_eq!(code, Some(1), "{text}");
+    let line = text
+        .lines()
+        .find(|l| l.starts_with("FAIL drop-damped crossdem vs yade ball.z"))
+        .unwrap_or_else(|| panic!("no FAIL line for ball.z:\n{text}"));
+    let t: f64 = line
+        .split("first exceeded at t = ")
+        .nth(1)
+        .and_then(|r| r.split_whitespace().next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("no time in {line}"));
+    // Free flight is identical; the stiffer spring shows within the first contact.
+    assert!((0.2257..0.265).contains(&t), "first exceeded at {t}");
+    assert!(
+        text.contains("stored"),
+        "the source must be labelled: {text}"
+    );
+}
+
+#[test]
+fn verify_passes_against_stored_references_without_engines() {
+    let out = tempfile::tempdir().unwrap();
+    let (code, text) = crossdem(
+        &["verify", "--out", out.path().to_str().unwrap()],
+        &[
+            ("CROSSDEM_YADE_PYTHON", "/nonexistent/python3"),
+            ("CROSSDEM_LIGGGHTS", "/nonexistent/liggghts"),
+        ],
+    );
+    assert_eq!(code, Some(0), "{text}");
+    assert!(text.contains("stored"), "{text}");
+    assert!(!text.contains("FAIL"), "{text}");
+}

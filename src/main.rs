@@ -93,6 +93,23 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Compare two stored traces column by column (for users' own scenes).
+    Compare {
+        a: PathBuf,
+        b: PathBuf,
+        /// Columns to compare (default: every column both traces have, except t).
+        #[arg(long, value_delimiter = ',')]
+        columns: Vec<String>,
+        /// Absolute bound on |Δ|.
+        #[arg(long)]
+        abs: Option<f64>,
+        /// Bound on |Δ| relative to the largest |value| of B's column.
+        #[arg(long)]
+        rel: Option<f64>,
+        /// Only rows with T0 ≤ t ≤ T1.
+        #[arg(long, value_delimiter = ',', num_args = 2)]
+        window: Vec<f64>,
+    },
     /// Rewrite the committed yade_scripts/ and liggghts_inputs/ from the generators.
     Regenerate,
     /// Say which external engines were found, where, and their versions.
@@ -229,6 +246,76 @@ fn run_cli(cli: Cli) -> Result<ExitCode, Error> {
                 None => print!("{}", generated.main()),
             }
             Ok(ExitCode::SUCCESS)
+        }
+        Command::Compare {
+            a,
+            b,
+            columns,
+            abs,
+            rel,
+            window,
+        } => {
+            use crossdem::compare::{align, column_diff, first_exceeding, Bound};
+            let ta = crossdem::trace::Trace::read_csv(&a)?;
+            let tb = crossdem::trace::Trace::read_csv(&b)?;
+            let al = align(&ta, &tb);
+            let exact = al.pairs.len();
+            if exact == 0 {
+                return Err(Error::Usage(format!(
+                    "{} and {} share no sample times; compare needs traces at the same dt",
+                    a.display(),
+                    b.display()
+                )));
+            }
+            let window = match window.as_slice() {
+                [lo, hi] => Some((*lo, *hi)),
+                _ => None,
+            };
+            let names: Vec<String> = if columns.is_empty() {
+                ta.names()
+                    .into_iter()
+                    .filter(|n| *n != "t" && tb.get(n).is_some())
+                    .map(String::from)
+                    .collect()
+            } else {
+                columns
+            };
+            let bound = Bound {
+                abs,
+                rel,
+                decade_s: None,
+            };
+            println!("{exact} rows at common times");
+            println!(
+                "{:<28} {:>13} {:>13} {:>13} {:>13}  verdict",
+                "column", "max |Δ|", "at t", "rms", "scale"
+            );
+            let mut failed = 0;
+            for n in &names {
+                let Some(d) = column_diff(&ta, &tb, &al, n, window) else {
+                    return Err(Error::Usage(format!("column `{n}` is not in both traces")));
+                };
+                let verdict = if abs.is_none() && rel.is_none() {
+                    "-".to_string()
+                } else {
+                    match first_exceeding(&ta, &tb, &al, n, window, &bound, d.scale) {
+                        None => "pass".into(),
+                        Some(t) => {
+                            failed += 1;
+                            format!("FAIL (first at t = {t} s)")
+                        }
+                    }
+                };
+                println!(
+                    "{:<28} {:>13.6e} {:>13.6e} {:>13.6e} {:>13.6e}  {verdict}",
+                    n, d.max_abs, d.at, d.rms, d.scale
+                );
+            }
+            Ok(if failed == 0 {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::from(1)
+            })
         }
         Command::Regenerate => {
             for path in crossdem::adapters::regenerate_committed(std::path::Path::new("."))? {

@@ -162,3 +162,36 @@ fn verify_exits_0_when_within_tolerance_and_1_when_not() {
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
     assert!(text(&o).contains("FAIL"));
 }
+
+#[test]
+fn compare_reports_per_column_and_exits_1_over_tolerance() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().to_str().unwrap();
+    assert!(crossdem(&["run", "drop-damped", "-q", "--out", out])
+        .status
+        .success());
+    assert!(crossdem(&["run", "analytic:drop-damped", "--out", out])
+        .status
+        .success());
+    let core = dir.path().join("crossdem/trace.csv");
+    let exact = dir.path().join("analytic/trace.csv");
+    let (c, e) = (core.to_str().unwrap(), exact.to_str().unwrap());
+    // The core is within 1e-3 m of the exact z(t) (the first-order dashpot error accumulates
+    // as a phase drift: 5.5e-4 m at t = 2 s)…
+    let o = crossdem(&["compare", c, e, "--columns", "ball.z", "--abs", "1e-3"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    // …but not within 1e-9 m, and the first time it breaks is in the first contact.
+    let o = crossdem(&["compare", c, e, "--columns", "ball.z", "--abs", "1e-9"]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    // Free fall is exact in velocity Verlet; the difference starts in the first contact.
+    let t = text(&o);
+    let first: f64 = t
+        .split("first at t = ")
+        .nth(1)
+        .and_then(|r| r.split_whitespace().next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("{t}"));
+    assert!((0.2257..0.27).contains(&first), "{t}");
+    let o = crossdem(&["compare", c, "/nonexistent.csv"]);
+    assert_eq!(o.status.code(), Some(2));
+}

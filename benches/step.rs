@@ -6,7 +6,8 @@
 //! so the set-up, untimed, packs it first: the same spheres settle in their 7.5 × 7.5 × 15 m box
 //! under 10 g with frictionless, heavily damped contacts (fast to settle) from centres jittered
 //! inside their grid cells, and the settled
-//! positions start the benchmark world with the biaxial material, at rest, under 1 g. The timed
+//! positions, unloaded to 1 g by a gravity ramp, start the benchmark world with the biaxial
+//! material, at rest. The timed
 //! part is `World::step` on that packed state.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
@@ -77,6 +78,8 @@ normal = [0.0, -1.0, 0.0]
 
 /// Steps of the settling run: the top layer falls ≈ 3 m in ≈ 0.25 s at 10 g, then rests.
 const SETTLE_STEPS: usize = 2500;
+/// Steps of the gravity ramp from 10 g to 1 g (then a quarter as many at 1 g).
+const RELAX_STEPS: usize = 2000;
 
 fn specimen() -> Setup {
     scene::parse(SPECIMEN, Path::new("benches/step.rs")).expect("bench scene")
@@ -102,6 +105,16 @@ fn packed(setup: &Setup) -> Setup {
     let mut w = World::new(&settle).expect("world");
     for _ in 0..SETTLE_STEPS {
         w.step().expect("settling step");
+    }
+    // Unload gently to 1 g, still heavily damped: released at once from 10 g the packing's
+    // elastic energy throws it apart (18,000 contacts fell to 660 in 500 steps).
+    for k in 0..RELAX_STEPS {
+        let left = 1.0 - k as f64 / RELAX_STEPS as f64;
+        w.gravity = setup.gravity * (1.0 + 9.0 * left);
+        w.step().expect("unloading step");
+    }
+    for _ in 0..RELAX_STEPS / 4 {
+        w.step().expect("relaxing step");
     }
     let mut packed = setup.clone();
     for (s, p) in packed.spheres.iter_mut().zip(&w.pos) {

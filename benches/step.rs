@@ -3,12 +3,11 @@
 //! reporting particle-steps per second with one thread and with all cores.
 //!
 //! The seeded 15 × 15 × 30 grid has no contacts as generated (spacing 0.5 m ≥ every diameter),
-//! so the set-up, untimed, packs it first: the same spheres settle in their 7.5 × 7.5 × 15 m box
-//! under 10 g with frictionless, heavily damped contacts (fast to settle) from centres jittered
-//! inside their grid cells, and the settled
-//! positions, unloaded to 1 g by a gravity ramp, start the benchmark world with the biaxial
-//! material, at rest. The timed
-//! part is `World::step` on that packed state.
+//! so the set-up, untimed, packs it first: the spheres, their centres jittered inside their grid
+//! cells, settle in their 7.5 × 7.5 × 15 m box under 10 g with frictionless, heavily damped
+//! contacts (fast to settle), are unloaded to 1 g by a gravity ramp, and the resulting positions
+//! start the benchmark world with the biaxial material, at rest. The timed part is
+//! `World::step` on that packed state (≈ 4 contacts per sphere).
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use crossdem::dem::World;

@@ -1,6 +1,7 @@
 //! Running an external engine: a child process in its own process group, in a work directory,
-//! with stdout and stderr captured to files and a wall-clock timeout that kills the whole group
-//! (mpirun's ranks included).
+//! with stdout and stderr captured to files and a wall-clock timeout that kills the whole group.
+//! (Open MPI starts each rank in a process group of its own, so the group kill does not reach
+//! them: the LIGGGHTS adapter kills leftover ranks by their working directory.)
 
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};

@@ -1,0 +1,359 @@
+//! LIGGGHTS adapter: scene → input deck ([`deck`]) → `liggghts -in … -log … -screen none`
+//! (optionally under `mpirun -np N`) → thermo log and pair dump → trace ([`parse`]).
+//!
+//! LIGGGHTS opens no sockets and needs no environment; what it needs is care with its
+//! defaults (`limitForce` off, tangential damping on, `absolute_damping` off), with the
+//! precision of its output (`thermo_modify format float %.17g` + `thermo_log`, each column a
+//! self-contained formula) and with how it fails: errors go to the log (not stderr) as
+//! `ERROR: …` lines with exit status 1, and a SIGTERM makes it write a restart file and exit 0,
+//! which only the last step of the thermo log reveals.
+
+pub mod deck;
+pub mod parse;
+
+use super::{engine_error, failure_text, process, run_error, AdapterOptions, ExternalRun};
+use super::{Generated, Provenance, WorkDir};
+use crate::error::{Error, Result};
+use crate::scene::Setup;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+pub use deck::{plan, Plan, DECK, LOG, PACKING, PAIRS, THERMO};
+
+pub const ENGINE: &str = "liggghts";
+
+/// The deck and packing of a scene, or why LIGGGHTS cannot run it exactly.
+pub fn generate(setup: &Setup) -> Result<Generated> {
+    deck::generate(setup)
+}
+
+/// Where the binary is and how it was found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Installation {
+    pub binary: PathBuf,
+    pub found_by: String,
+}
+
+fn on_path(name: &str) -> Option<PathBuf> {
+    let path = std::env::var_os("PATH")?;
+    std::env::split_paths(&path).find_map(|d| {
+        let p = d.join(name);
+        let meta = std::fs::metadata(&p).ok()?;
+        use std::os::unix::fs::PermissionsExt;
+        (meta.is_file() && meta.permissions().mode() & 0o111 != 0).then_some(p)
+    })
+}
+
+/// Finds the LIGGGHTS binary: `opts.liggghts_binary` (from `CROSSDEM_LIGGGHTS`) if given, else
+/// `liggghts` on PATH.
+pub fn locate(opts: &AdapterOptions) -> std::result::Result<Installation, String> {
+    if let Some(b) = &opts.liggghts_binary {
+        if !b.is_file() {
+            return Err(format!(
+                "binary {} (given by CROSSDEM_LIGGGHTS) does not exist",
+                b.display()
+            ));
+        }
+        return Ok(Installation {
+            binary: b.clone(),
+            found_by: "given (CROSSDEM_LIGGGHTS)".into(),
+        });
+    }
+    on_path("liggghts")
+        .map(|binary| Installation {
+            binary,
+            found_by: "on PATH".into(),
+        })
+        .ok_or_else(|| {
+            "no `liggghts` on PATH: is Debian's liggghts installed? (apt-get install liggghts), \
+             or point CROSSDEM_LIGGGHTS at the binary"
+                .into()
+        })
+}
+
+/// The version text inside `LIGGGHTS (Version …)`, e.g.
+/// `LIGGGHTS-PUBLIC 3.8.0, compiled 2022-01-26-19:42:32 by buildd, git commit unknown`.
+fn version_in(text: &str) -> Option<String> {
+    text.lines().find_map(|l| {
+        let rest = l.trim().strip_prefix("LIGGGHTS (")?;
+        let rest = rest.strip_suffix(')').unwrap_or(rest);
+        Some(rest.strip_prefix("Version ").unwrap_or(rest).to_string())
+    })
+}
+
+/// LIGGGHTS' version, asked from the binary with an empty input on stdin (`-log none`: it
+/// writes no file; `-h` would exit 1 and leave `log.liggghts` behind).
+pub fn version(inst: &Installation) -> std::result::Result<String, String> {
+    let dir = tempfile::tempdir().map_err(|e| e.to_string())?;
+    let inv = process::Invocation {
+        program: inst.binary.clone(),
+        args: vec!["-log".into(), "none".into()],
+        env: vec![],
+        dir: dir.path().to_path_buf(),
+        timeout: Duration::from_secs(60),
+    };
+    let done = process::run(&inv).map_err(|f| failure_text(&f.failure))?;
+    version_in(&done.stdout).ok_or_else(|| "no `LIGGGHTS (Version …)` line printed".into())
+}
+
+/// `mpirun` on PATH and its version line.
+pub fn mpirun() -> std::result::Result<(PathBuf, String), String> {
+    let p = on_path("mpirun").ok_or("no `mpirun` on PATH (apt-get install openmpi-bin)")?;
+    let dir = tempfile::tempdir().map_err(|e| e.to_string())?;
+    let inv = process::Invocation {
+        program: p.clone(),
+        args: vec!["--version".into()],
+        env: vec![],
+        dir: dir.path().to_path_buf(),
+        timeout: Duration::from_secs(60),
+    };
+    let done = process::run(&inv).map_err(|f| failure_text(&f.failure))?;
+    let v = done
+        .stdout
+        .lines()
+        .next()
+        .unwrap_or("unknown")
+        .trim()
+        .to_string();
+    Ok((p, v))
+}
+
+/// Lines for `crossdem doctor`.
+pub fn doctor() -> String {
+    let mut out = String::new();
+    match locate(&AdapterOptions::from_env()) {
+        Ok(inst) => {
+            let v = version(&inst).unwrap_or_else(|e| format!("unknown ({e})"));
+            out.push_str(&format!(
+                "liggghts       found: binary {} ({}); version {v}\n",
+                inst.binary.display(),
+                inst.found_by
+            ));
+        }
+        Err(e) => out.push_str(&format!("liggghts       NOT FOUND: {e}\n")),
+    }
+    match mpirun() {
+        Ok((p, v)) => out.push_str(&format!(
+            "mpirun         found: {} ({v}); `--mpi N` runs LIGGGHTS on N ranks\n",
+            p.display()
+        )),
+        Err(e) => out.push_str(&format!("mpirun         NOT FOUND: {e}\n")),
+    }
+    out
+}
+
+/// The first `ERROR…` line LIGGGHTS wrote (to its log, else stdout, else stderr), verbatim.
+fn error_line(workdir: &Path, stdout: &str, stderr: &str) -> Option<String> {
+    let log = std::fs::read_to_string(workdir.join(LOG)).unwrap_or_default();
+    [log.as_str(), stdout, stderr].iter().find_map(|t| {
+        t.lines()
+            .map(str::trim)
+            .find(|l| l.starts_with("ERROR"))
+            .map(str::to_string)
+    })
+}
+
+/// The invocation: `liggghts -in deck.in -log log.lammps -screen none`, under
+/// `mpirun -np N` when asked. Open MPI refuses to run as root unless told.
+fn invocation(
+    inst: &Installation,
+    opts: &AdapterOptions,
+    dir: &Path,
+) -> Result<process::Invocation> {
+    let engine_args: Vec<String> = ["-in", DECK, "-log", LOG, "-screen", "none"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    let timeout = opts.timeout.unwrap_or(super::DEFAULT_TIMEOUT);
+    match opts.mpi {
+        None => Ok(process::Invocation {
+            program: inst.binary.clone(),
+            args: engine_args,
+            env: vec![],
+            dir: dir.to_path_buf(),
+            timeout,
+        }),
+        Some(0) => Err(Error::Usage(
+            "--mpi 0: the number of MPI ranks must be at least 1".into(),
+        )),
+        Some(n) => {
+            let (mpi, _) = mpirun().map_err(|why| Error::EngineMissing {
+                engine: "mpirun".into(),
+                why,
+            })?;
+            let mut args = Vec::new();
+            // SAFETY: geteuid(2) has no preconditions and touches no memory.
+            if unsafe { libc::geteuid() } == 0 {
+                args.push("--allow-run-as-root".to_string());
+            }
+            args.extend(["-np".to_string(), n.to_string()]);
+            args.push(inst.binary.display().to_string());
+            args.extend(engine_args);
+            Ok(process::Invocation {
+                program: mpi,
+                args,
+                env: vec![],
+                dir: dir.to_path_buf(),
+                timeout,
+            })
+        }
+    }
+}
+
+/// Open MPI starts each rank in its own process group, so killing mpirun's group on a timeout
+/// leaves the ranks running until they notice (seconds later). They are found by their working
+/// directory, which is this run's own temporary directory, and killed by PID.
+fn kill_stray_ranks(dir: &Path) -> usize {
+    let Ok(dir) = dir.canonicalize() else {
+        return 0;
+    };
+    let in_dir = || -> Vec<(i32, PathBuf)> {
+        let Ok(entries) = std::fs::read_dir("/proc") else {
+            return Vec::new();
+        };
+        entries
+            .flatten()
+            .filter_map(|e| {
+                let pid = e.file_name().to_string_lossy().parse::<i32>().ok()?;
+                let cwd = std::fs::read_link(e.path().join("cwd")).ok()?;
+                let stat = std::fs::read_to_string(e.path().join("stat")).ok()?;
+                // A zombie has finished already; only its parent's wait is missing.
+                let zombie = stat.rsplit(')').next()?.trim_start().starts_with('Z');
+                (cwd == dir && !zombie).then_some((pid, e.path()))
+            })
+            .collect()
+    };
+    let strays = in_dir();
+    for (pid, _) in &strays {
+        // SAFETY: kill(2) on a process of this run (it works in this run's own directory).
+        unsafe {
+            libc::kill(*pid, libc::SIGKILL);
+        }
+    }
+    // Wait (briefly) until they are gone, so that the caller can remove the directory.
+    let start = std::time::Instant::now();
+    while !in_dir().is_empty() && start.elapsed() < Duration::from_secs(2) {
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    strays.len()
+}
+
+/// Generates, runs and reads back a scene in LIGGGHTS.
+pub fn run(setup: &Setup, opts: &AdapterOptions) -> Result<ExternalRun> {
+    let inst = locate(opts).map_err(|why| Error::EngineMissing {
+        engine: ENGINE.into(),
+        why,
+    })?;
+    let plan = deck::plan(setup)?;
+    let generated = deck::render(setup, &plan);
+    let work = WorkDir::new(ENGINE, &setup.name, opts.keep)?;
+    generated.write_to(work.path())?;
+    let inv = invocation(&inst, opts, work.path())?;
+    let result = process::run(&inv);
+    let dir = work.path().to_path_buf();
+    let fail = |work: WorkDir, what: String, stderr: &str| {
+        let kept = work.finish();
+        engine_error(ENGINE, setup, what, stderr, kept.as_deref())
+    };
+    let done = match result {
+        Err(f) => {
+            if opts.mpi.is_some() {
+                kill_stray_ranks(&dir);
+            }
+            if let process::Failure::Crashed(how) = &f.failure {
+                if let Some(e) = error_line(&dir, &f.stdout, &f.stderr) {
+                    let tail = if f.stderr.trim().is_empty() {
+                        f.stdout.clone()
+                    } else {
+                        f.stderr.clone()
+                    };
+                    return Err(fail(work, format!("LIGGGHTS stopped ({how}): {e}"), &tail));
+                }
+            }
+            let kept = work.finish();
+            return Err(run_error(ENGINE, setup, &f, kept.as_deref()));
+        }
+        Ok(done) => done,
+    };
+    if let Some(e) = error_line(&dir, &done.stdout, &done.stderr) {
+        return Err(fail(
+            work,
+            format!("LIGGGHTS reported (exit status 0): {e}"),
+            &done.stderr,
+        ));
+    }
+    let log = std::fs::read_to_string(dir.join(LOG)).unwrap_or_default();
+    let version = version_in(&log).unwrap_or_else(|| "unknown".into());
+    if !dir.join(THERMO).exists() {
+        // Exit 0 and no thermo log: the run loop never started, e.g. a SIGTERM during set-up
+        // (LIGGGHTS then exits 0 too). Nothing was computed, so the output is truncated at zero.
+        return Err(fail(
+            work,
+            format!(
+                "truncated output: {THERMO} was never written although LIGGGHTS exited 0 (stopped \
+                 before its run loop, as a SIGTERM during set-up does)"
+            ),
+            &done.stderr,
+        ));
+    }
+    let rows = match parse::read_thermo(&dir.join(THERMO), plan.thermo.len()) {
+        Ok(r) => r,
+        Err(e) if e.starts_with("truncated") => return Err(fail(work, e, &done.stderr)),
+        Err(e) => return Err(fail(work, format!("unreadable output: {e}"), &done.stderr)),
+    };
+    let expected = setup.steps.div_ceil(setup.output_every as u64) + 1;
+    let last = rows.last().map(|r| r[0] as u64);
+    if last != Some(setup.steps) || rows.len() as u64 != expected {
+        return Err(fail(
+            work,
+            format!(
+                "truncated output: {THERMO} has {} rows ending at step {}, expected {expected} \
+                 rows ending at step {} (a LIGGGHTS stopped by SIGTERM writes a restart file \
+                 and exits 0)",
+                rows.len(),
+                last.map_or("none".to_string(), |s| s.to_string()),
+                setup.steps
+            ),
+            &done.stderr,
+        ));
+    }
+    let pairs = if plan.pair_dump {
+        match parse::read_pairs(&dir.join(PAIRS), &plan) {
+            Ok(p) => Some(p),
+            Err(e) => {
+                return Err(fail(
+                    work,
+                    format!("truncated or unreadable output: {e}"),
+                    &done.stderr,
+                ))
+            }
+        }
+    } else {
+        None
+    };
+    let trace = match parse::assemble(setup, &plan, &rows, pairs.as_ref()) {
+        Ok(t) => t,
+        Err(e) => return Err(fail(work, format!("truncated output: {e}"), &done.stderr)),
+    };
+    let ranks = opts.mpi.unwrap_or(1);
+    let provenance = Provenance {
+        engine: ENGINE.into(),
+        engine_version: version,
+        variant: if ranks == 1 {
+            "1 rank".into()
+        } else {
+            format!("{ranks} ranks")
+        },
+        script_sha256: generated.sha256(),
+        command: inv.display(),
+        date: super::today(),
+        declared: generated.declared.clone(),
+        crossdem_version: env!("CARGO_PKG_VERSION").into(),
+    };
+    Ok(ExternalRun {
+        trace,
+        wall: done.wall,
+        provenance,
+        workdir: work.finish(),
+    })
+}

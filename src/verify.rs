@@ -184,23 +184,43 @@ pub fn check_case(
                 }
             }
             (Some(against), _) => {
-                c.pair = format!("crossdem vs {against}");
-                let other = others.entry(against.clone()).or_insert_with(|| {
-                    let engine = engine_named(against).ok_or("unknown engine")?;
-                    live_or_stored(setup, engine, opts, references).map_err(|e| e.to_string())
-                });
-                match other {
-                    Err(e) => {
+                let of = t.of.as_deref().unwrap_or("crossdem");
+                c.pair = format!("{of} vs {against}");
+                for name in [of, against.as_str()] {
+                    if name != "crossdem" && !others.contains_key(name) {
+                        let got = match engine_named(name) {
+                            Some(engine) => live_or_stored(setup, engine, opts, references)
+                                .map_err(|e| e.to_string()),
+                            None => Err(format!("unknown engine `{name}`")),
+                        };
+                        others.insert(name.to_string(), got);
+                    }
+                }
+                let side = |name: &str| -> std::result::Result<(&Trace, &Summary, String), String> {
+                    if name == "crossdem" {
+                        return Ok((&core.0, &core.1, "live".into()));
+                    }
+                    match &others[name] {
+                        Ok(o) => Ok((&o.trace, &o.summary, o.source.to_string())),
+                        Err(e) => Err(e.clone()),
+                    }
+                };
+                match (side(of), side(against)) {
+                    (Err(e), _) | (_, Err(e)) => {
                         // An engine that crashed or whose reference is missing fails its checks
                         // with the reason; the other cases and engines go on.
                         c.source = format!("error: {e}");
                     }
-                    Ok(o) => {
-                        c.source = o.source.to_string();
+                    (Ok((lt, ls, lsrc)), Ok((rt, rs, rsrc))) => {
+                        c.source = match (lsrc == "live", rsrc == "live") {
+                            (true, _) => rsrc,
+                            (false, true) => lsrc,
+                            (false, false) => format!("{lsrc}; {rsrc}"),
+                        };
                         if let Some(q) = &t.quantity {
-                            let al = align(&core.0, &o.trace);
+                            let al = align(lt, rt);
                             let window = t.window.map(|[a, b]| (a, b));
-                            if let Some(d) = column_diff(&core.0, &o.trace, &al, q, window) {
+                            if let Some(d) = column_diff(lt, rt, &al, q, window) {
                                 let bound = Bound {
                                     abs: t.abs,
                                     rel: t.rel,
@@ -208,14 +228,13 @@ pub fn check_case(
                                 };
                                 c.difference = Some(d.max_abs);
                                 c.reference = Some(d.scale);
-                                c.first_exceeded_at = first_exceeding(
-                                    &core.0, &o.trace, &al, q, window, &bound, d.scale,
-                                );
+                                c.first_exceeded_at =
+                                    first_exceeding(lt, rt, &al, q, window, &bound, d.scale);
                                 c.pass = c.first_exceeded_at.is_none();
                             }
                         } else if let Some(m) = &t.metric {
-                            c.value = core_metric(m);
-                            c.reference = o.summary.metrics.get(m).copied().flatten();
+                            c.value = ls.metrics.get(m).copied().flatten();
+                            c.reference = rs.metrics.get(m).copied().flatten();
                             if let (Some(v), Some(r)) = (c.value, c.reference) {
                                 let d = (v - r).abs();
                                 c.difference = Some(d);

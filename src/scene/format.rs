@@ -68,8 +68,10 @@ pub struct ToleranceSpec {
     pub quantity: Option<String>,
     /// [t0, t1] in s: compare the quantity only there (chaotic cases: the early window).
     pub window: Option<[f64; 2]>,
-    /// The engine compared with: `analytic` (later also `yade`, `liggghts`).
+    /// The engine compared with: `analytic`, `yade`, `liggghts` (or `crossdem`).
     pub against: Option<String>,
+    /// The engine on the other side of the comparison; default `crossdem`.
+    pub of: Option<String>,
     pub abs: Option<f64>,
     pub rel: Option<f64>,
     pub max: Option<f64>,

@@ -746,6 +746,20 @@ pub(super) fn validate(f: SceneFile, path: &Path) -> Result<Setup, SceneError> {
                 "give exactly one of `metric` (a summary value) and `quantity` (a trace column)",
             )),
         }
+        if let Some(of) = &t.of {
+            if !["crossdem", "yade", "liggghts"].contains(&of.as_str()) {
+                return Err(c.err(
+                    format!("{p}.of"),
+                    format!("unknown engine `{of}`; one of crossdem, yade, liggghts"),
+                ));
+            }
+            if t.against.as_deref() == Some("analytic") {
+                return Err(c.err(
+                    format!("{p}.of"),
+                    "comparisons against `analytic` are made for crossdem only",
+                ));
+            }
+        }
         if let Some(d) = t.growth_decade_s {
             c.positive(&format!("{p}.growth_decade_s"), d, "s")?;
             if t.quantity.is_none() {

@@ -1,8 +1,13 @@
-//! Broad phase: a uniform cell list rebuilt every step (counting sort, linear in N).
+//! Broad phase: a uniform cell list (counting sort, linear in N) builds a Verlet neighbour list
+//! of the pairs closer than r_i + r_j + skin; each step only filters that list for touching
+//! pairs, and the list is rebuilt once a sphere has moved more than skin/2 since the last build
+//! (before that no pair outside the list can touch).
 //!
-//! Cells are at least one largest diameter wide, so touching spheres are always in the same or
-//! adjacent cells. The pair list comes out sorted by (i, j) and is independent of the number of
-//! threads: work is split into fixed-size chunks whose results are concatenated in order.
+//! Cells are at least one largest diameter plus the skin wide, so listed pairs are always in the
+//! same or adjacent cells. Pair lists come out sorted by (i, j) and are independent of the number
+//! of threads: work is split into fixed-size chunks whose results are concatenated in order.
+//! The touching pairs are exactly those a fresh search would find, so the list changes speed,
+//! never results.
 
 use nalgebra::Vector3;
 use rayon::prelude::*;
@@ -21,8 +26,12 @@ pub struct CellGrid {
 
 impl CellGrid {
     pub fn build(pos: &[Vector3<f64>], radius: &[f64]) -> CellGrid {
+        Self::build_with_skin(pos, radius, 0.0)
+    }
+
+    pub fn build_with_skin(pos: &[Vector3<f64>], radius: &[f64], skin: f64) -> CellGrid {
         let n = pos.len();
-        let r_max = radius.iter().cloned().fold(0.0, f64::max);
+        let r_max = radius.iter().cloned().fold(0.0, f64::max) + 0.5 * skin;
         let mut lo = Vector3::repeat(f64::INFINITY);
         let mut hi = Vector3::repeat(f64::NEG_INFINITY);
         for p in pos {
@@ -108,7 +117,12 @@ impl CellGrid {
 
 /// All pairs (i < j) with a strictly positive overlap, sorted by (i, j).
 pub fn touching_pairs(pos: &[Vector3<f64>], radius: &[f64], out: &mut Vec<(u32, u32)>) {
-    let grid = CellGrid::build(pos, radius);
+    pairs_within(pos, radius, 0.0, out);
+}
+
+/// All pairs (i < j) closer than r_i + r_j + skin, sorted by (i, j).
+fn pairs_within(pos: &[Vector3<f64>], radius: &[f64], skin: f64, out: &mut Vec<(u32, u32)>) {
+    let grid = CellGrid::build_with_skin(pos, radius, skin);
     let chunks: Vec<Vec<(u32, u32)>> = (0..pos.len().div_ceil(CHUNK))
         .into_par_iter()
         .map(|c| {
@@ -120,7 +134,7 @@ pub fn touching_pairs(pos: &[Vector3<f64>], radius: &[f64], out: &mut Vec<(u32, 
                 let ri = radius[i];
                 grid.for_neighbours(&pi, |j| {
                     if j > i {
-                        let r = ri + radius[j];
+                        let r = ri + radius[j] + skin;
                         if (pos[j] - pi).norm_squared() < r * r {
                             row.push(j as u32);
                         }
@@ -135,6 +149,64 @@ pub fn touching_pairs(pos: &[Vector3<f64>], radius: &[f64], out: &mut Vec<(u32, 
     out.clear();
     for c in chunks {
         out.extend_from_slice(&c);
+    }
+}
+
+/// A Verlet neighbour list with its build positions.
+#[derive(Debug, Clone, Default)]
+pub struct NeighbourList {
+    skin: f64,
+    listed: Vec<(u32, u32)>,
+    built_at: Vec<Vector3<f64>>,
+    /// How many times the list was built (for the stage report).
+    pub builds: u64,
+}
+
+impl NeighbourList {
+    /// `skin` in m: larger means rarer rebuilds and a longer list to filter.
+    pub fn new(skin: f64) -> NeighbourList {
+        NeighbourList {
+            skin,
+            ..Default::default()
+        }
+    }
+
+    fn stale(&self, pos: &[Vector3<f64>]) -> bool {
+        if self.built_at.len() != pos.len() {
+            return true;
+        }
+        let limit = 0.25 * self.skin * self.skin; // (skin/2)²
+        pos.par_iter()
+            .zip(self.built_at.par_iter())
+            .any(|(p, q)| (p - q).norm_squared() > limit)
+    }
+
+    /// The touching pairs at `pos`, sorted by (i, j): the same set `touching_pairs` finds.
+    pub fn touching(&mut self, pos: &[Vector3<f64>], radius: &[f64], out: &mut Vec<(u32, u32)>) {
+        if self.stale(pos) {
+            pairs_within(pos, radius, self.skin, &mut self.listed);
+            self.built_at.clear();
+            self.built_at.extend_from_slice(pos);
+            self.builds += 1;
+        }
+        let chunks: Vec<Vec<(u32, u32)>> = self
+            .listed
+            .par_chunks(8 * CHUNK)
+            .map(|c| {
+                c.iter()
+                    .filter(|&&(i, j)| {
+                        let (i, j) = (i as usize, j as usize);
+                        let r = radius[i] + radius[j];
+                        (pos[j] - pos[i]).norm_squared() < r * r
+                    })
+                    .copied()
+                    .collect()
+            })
+            .collect();
+        out.clear();
+        for c in chunks {
+            out.extend_from_slice(&c);
+        }
     }
 }
 
@@ -174,6 +246,31 @@ mod tests {
             }
             assert_eq!(fast, slow, "n = {n}");
         }
+    }
+
+    /// The neighbour list gives exactly the fresh search's pairs as spheres move, across rebuilds.
+    #[test]
+    fn neighbour_list_matches_a_fresh_search_while_spheres_move() {
+        let mut rng = SplitMix64::new(5);
+        let n = 800;
+        let mut pos: Vec<Vector3<f64>> = (0..n)
+            .map(|_| Vector3::new(rng.next_f64(), rng.next_f64(), rng.next_f64()) * 5.0)
+            .collect();
+        let radius: Vec<f64> = (0..n).map(|_| 0.1 + 0.2 * rng.next_f64()).collect();
+        let vel: Vec<Vector3<f64>> = (0..n)
+            .map(|_| Vector3::new(rng.next_f64(), rng.next_f64(), rng.next_f64()) - Vector3::repeat(0.5))
+            .collect();
+        let mut list = NeighbourList::new(0.05);
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        for _ in 0..200 {
+            for (p, v) in pos.iter_mut().zip(&vel) {
+                *p += v * 0.01;
+            }
+            list.touching(&pos, &radius, &mut a);
+            touching_pairs(&pos, &radius, &mut b);
+            assert_eq!(a, b);
+        }
+        assert!(list.builds > 1 && list.builds < 200, "{} builds", list.builds);
     }
 
     /// A sphere far away must not blow up the grid (the cells grow instead).

@@ -59,6 +59,7 @@ pub struct World {
     /// Accumulated dissipation and current elastic store of the contacts.
     contact_energy: Energy,
     pub timers: StageTimers,
+    neighbours: broad::NeighbourList,
     // Per-step scratch, kept to avoid reallocating.
     candidates: Vec<(u32, u32)>,
     responses: Vec<Response>,
@@ -93,6 +94,11 @@ impl World {
             plane_force: vec![0.0; setup.planes.len()],
             contact_energy: Energy::default(),
             timers: StageTimers::default(),
+            // A tenth of the smallest radius: a sphere crosses it in dozens of steps at any
+            // stable dt, so the list is rebuilt rarely and stays short.
+            neighbours: broad::NeighbourList::new(
+                0.1 * s.iter().map(|s| s.radius).fold(f64::INFINITY, f64::min).min(1e300),
+            ),
             candidates: Vec::new(),
             responses: Vec::new(),
         };
@@ -239,7 +245,8 @@ impl World {
     fn compute_forces(&mut self, ctx: &StepContext) {
         let t0 = Instant::now();
         let mut candidates = std::mem::take(&mut self.candidates);
-        broad::touching_pairs(&self.pos, &self.radius, &mut candidates);
+        self.neighbours
+            .touching(&self.pos, &self.radius, &mut candidates);
         let t1 = Instant::now();
         self.timers.broad += t1 - t0;
 

@@ -258,7 +258,9 @@ mod tests {
             .collect();
         let radius: Vec<f64> = (0..n).map(|_| 0.1 + 0.2 * rng.next_f64()).collect();
         let vel: Vec<Vector3<f64>> = (0..n)
-            .map(|_| Vector3::new(rng.next_f64(), rng.next_f64(), rng.next_f64()) - Vector3::repeat(0.5))
+            .map(|_| {
+                Vector3::new(rng.next_f64(), rng.next_f64(), rng.next_f64()) - Vector3::repeat(0.5)
+            })
             .collect();
         let mut list = NeighbourList::new(0.05);
         let (mut a, mut b) = (Vec::new(), Vec::new());
@@ -270,7 +272,11 @@ mod tests {
             touching_pairs(&pos, &radius, &mut b);
             assert_eq!(a, b);
         }
-        assert!(list.builds > 1 && list.builds < 200, "{} builds", list.builds);
+        assert!(
+            list.builds > 1 && list.builds < 200,
+            "{} builds",
+            list.builds
+        );
     }
 
     /// A sphere far away must not blow up the grid (the cells grow instead).

@@ -97,7 +97,11 @@ impl World {
             // A tenth of the smallest radius: a sphere crosses it in dozens of steps at any
             // stable dt, so the list is rebuilt rarely and stays short.
             neighbours: broad::NeighbourList::new(
-                0.1 * s.iter().map(|s| s.radius).fold(f64::INFINITY, f64::min).min(1e300),
+                0.1 * s
+                    .iter()
+                    .map(|s| s.radius)
+                    .fold(f64::INFINITY, f64::min)
+                    .min(1e300),
             ),
             candidates: Vec::new(),
             responses: Vec::new(),
@@ -283,34 +287,45 @@ impl World {
             self.close(&c, false, ctx, &mut closing);
         }
 
-        // Sphere–plane contacts, keyed (plane, sphere).
+        // Sphere–plane contacts, keyed (plane, sphere): the touching ones found in parallel
+        // (fixed chunks, concatenated in order), then merged with the old ones like the pairs.
+        let n = self.pos.len();
+        let this = &*self;
+        const WALL_CHUNK: usize = 4096;
+        let total = self.planes.len() * n;
+        let touching: Vec<Vec<(u32, u32)>> = (0..total.div_ceil(WALL_CHUNK))
+            .into_par_iter()
+            .map(|c| {
+                (c * WALL_CHUNK..((c + 1) * WALL_CHUNK).min(total))
+                    .filter(|&k| this.wall_geometry(k / n, k % n).delta > 0.0)
+                    .map(|k| ((k / n) as u32, (k % n) as u32))
+                    .collect()
+            })
+            .collect();
         let old = std::mem::take(&mut self.walls);
-        let mut walls = Vec::new();
+        let mut walls = Vec::with_capacity(old.len() + 16);
         let mut it = old.into_iter().peekable();
-        for p in 0..self.planes.len() {
-            for b in 0..self.pos.len() {
-                let g = self.wall_geometry(p, b);
-                let key = (p as u32, b as u32);
-                while let Some(c) = it.next_if(|c| (c.a, c.b) < key) {
-                    self.close(&c, true, ctx, &mut closing);
-                }
-                let existing = it.next_if(|c| (c.a, c.b) == key);
-                if g.delta > 0.0 {
-                    walls.push(existing.unwrap_or_else(|| {
-                        let rule = self.rule(self.material[b], self.planes[p].material);
-                        let params = rule.mix(
-                            reduced_mass(self.mass[b], None),
-                            rolling_radius(self.radius[b], None),
-                        );
-                        Contact {
-                            a: key.0,
-                            b: key.1,
-                            params,
-                            history: History::new(&params, g.n),
-                        }
-                    }));
-                } else if let Some(c) = existing {
-                    self.close(&c, true, ctx, &mut closing);
+        for &(p, b) in touching.iter().flatten() {
+            let key = (p, b);
+            while let Some(c) = it.next_if(|c| (c.a, c.b) < key) {
+                self.close(&c, true, ctx, &mut closing);
+            }
+            match it.next_if(|c| (c.a, c.b) == key) {
+                Some(c) => walls.push(c),
+                None => {
+                    let (pi, bi) = (p as usize, b as usize);
+                    let g = self.wall_geometry(pi, bi);
+                    let rule = self.rule(self.material[bi], self.planes[pi].material);
+                    let params = rule.mix(
+                        reduced_mass(self.mass[bi], None),
+                        rolling_radius(self.radius[bi], None),
+                    );
+                    walls.push(Contact {
+                        a: p,
+                        b,
+                        params,
+                        history: History::new(&params, g.n),
+                    });
                 }
             }
         }

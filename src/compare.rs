@@ -3,18 +3,68 @@
 //!
 //! Rows are aligned on time: an exact step match where both traces sample the same times (the
 //! same dt, possibly different decimation), which is what the engines' step-by-step agreement
-//! is measured on.
+//! is measured on; otherwise (different dt) `b` is interpolated linearly at `a`'s times, and the
+//! alignment says so.
 
 use crate::trace::Trace;
 
-/// Rows of `a` and `b` at the same time.
+/// Rows of `a` and `b` at the same time. With `weights`, row j of a pair stands for
+/// b[j] + w·(b[j+1] − b[j]): `b` interpolated at `a`'s time.
 #[derive(Debug, Clone)]
 pub struct Alignment {
     pub pairs: Vec<(usize, usize)>,
+    pub weights: Option<Vec<f64>>,
 }
 
-/// Matches rows whose times agree to 1e-9 of the smaller sampling interval.
+impl Alignment {
+    /// Whether `b` was interpolated (the traces do not share their sample times).
+    pub fn interpolated(&self) -> bool {
+        self.weights.is_some()
+    }
+    /// The value of `b`'s column `vb` for aligned pair k.
+    pub fn b_value(&self, vb: &[f64], k: usize) -> f64 {
+        let j = self.pairs[k].1;
+        match &self.weights {
+            Some(w) if w[k] != 0.0 => vb[j] + w[k] * (vb[j + 1] - vb[j]),
+            _ => vb[j],
+        }
+    }
+}
+
+/// Matches rows whose times agree to 1e-9 of the smaller sampling interval; when fewer than
+/// all but one of the sparser trace's rows match that way, interpolates `b` at `a`'s times
+/// inside `b`'s time range instead.
 pub fn align(a: &Trace, b: &Trace) -> Alignment {
+    let exact = align_exact(a, b);
+    let sparser = a.len().min(b.len());
+    if exact.pairs.len() + 1 >= sparser {
+        return exact;
+    }
+    let (ta, tb) = (a.time(), b.time());
+    let (mut pairs, mut weights) = (Vec::new(), Vec::new());
+    let mut j = 0;
+    for (i, &t) in ta.iter().enumerate() {
+        if tb.is_empty() || t < tb[0] || t > tb[tb.len() - 1] {
+            continue;
+        }
+        while j + 1 < tb.len() && tb[j + 1] <= t {
+            j += 1;
+        }
+        let w = if j + 1 < tb.len() && tb[j + 1] > tb[j] {
+            (t - tb[j]) / (tb[j + 1] - tb[j])
+        } else {
+            0.0
+        };
+        pairs.push((i, j));
+        weights.push(w);
+    }
+    Alignment {
+        pairs,
+        weights: Some(weights),
+    }
+}
+
+fn align_exact(a: &Trace, b: &Trace) -> Alignment {
     let (ta, tb) = (a.time(), b.time());
     let step = |t: &[f64]| {
         t.windows(2)
@@ -37,7 +87,10 @@ pub fn align(a: &Trace, b: &Trace) -> Alignment {
             j += 1;
         }
     }
-    Alignment { pairs }
+    Alignment {
+        pairs,
+        weights: None,
+    }
 }
 
 /// Differences of one quantity over aligned rows.
@@ -88,9 +141,10 @@ pub fn first_exceeding(
     let (va, vb, t) = (a.get(name)?, b.get(name)?, a.time());
     al.pairs
         .iter()
-        .filter(|&&(i, _)| window.is_none_or(|(lo, hi)| t[i] >= lo && t[i] <= hi))
-        .find(|&&(i, j)| (va[i] - vb[j]).abs() > bound.at(t[i], scale))
-        .map(|&(i, _)| t[i])
+        .enumerate()
+        .filter(|&(_, &(i, _))| window.is_none_or(|(lo, hi)| t[i] >= lo && t[i] <= hi))
+        .find(|&(k, &(i, _))| (va[i] - al.b_value(vb, k)).abs() > bound.at(t[i], scale))
+        .map(|(_, &(i, _))| t[i])
 }
 
 /// Differences of column `name` over the aligned rows with t in `window` (inclusive).
@@ -111,14 +165,15 @@ pub fn column_diff(
         rms: 0.0,
     };
     let mut sum2 = 0.0;
-    for &(i, j) in &al.pairs {
+    for (k, &(i, _)) in al.pairs.iter().enumerate() {
         if window.is_some_and(|(lo, hi)| t[i] < lo || t[i] > hi) {
             continue;
         }
-        let e = (va[i] - vb[j]).abs();
+        let bv = al.b_value(vb, k);
+        let e = (va[i] - bv).abs();
         d.rows += 1;
         sum2 += e * e;
-        d.scale = d.scale.max(vb[j].abs());
+        d.scale = d.scale.max(bv.abs());
         if e > d.max_abs || d.at.is_nan() {
             d.max_abs = e;
             d.at = t[i];
@@ -129,4 +184,44 @@ pub fn column_diff(
     }
     d.rms = (sum2 / d.rows as f64).sqrt();
     Some(d)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn trace(dt: f64, n: usize, f: impl Fn(f64) -> f64) -> Trace {
+        let mut t = Trace::new(&[("t".into(), "s".into()), ("x".into(), "m".into())]);
+        for k in 0..n {
+            let time = k as f64 * dt;
+            t.push_row(&[time, f(time)]);
+        }
+        t
+    }
+
+    #[test]
+    fn same_times_align_exactly_even_when_decimated() {
+        let a = trace(0.1, 101, |t| t);
+        let b = trace(0.2, 51, |t| t);
+        let al = align(&a, &b);
+        assert!(!al.interpolated());
+        assert_eq!(al.pairs.len(), 51);
+        assert_eq!(column_diff(&a, &b, &al, "x", None).unwrap().max_abs, 0.0);
+    }
+
+    #[test]
+    fn different_dt_interpolates_and_says_so() {
+        let a = trace(0.03, 30, |t| 2.0 * t + 1.0);
+        let b = trace(0.07, 14, |t| 2.0 * t + 1.0);
+        let al = align(&a, &b);
+        assert!(al.interpolated());
+        // A linear signal is interpolated exactly.
+        let d = column_diff(&a, &b, &al, "x", None).unwrap();
+        assert!(d.max_abs < 1e-12, "{d:?}");
+        // Only a's times inside b's range are compared.
+        assert_eq!(
+            d.rows,
+            a.time().iter().filter(|&&t| t <= 0.91 + 1e-12).count()
+        );
+    }
 }

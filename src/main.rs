@@ -133,6 +133,9 @@ enum Command {
         /// Stored references to fall back on (default: ./reference).
         #[arg(long)]
         references: Option<PathBuf>,
+        /// Engines to include (default: all): crossdem,yade,liggghts,analytic.
+        #[arg(long, value_delimiter = ',')]
+        engines: Vec<String>,
     },
 }
 
@@ -262,7 +265,7 @@ fn run_cli(cli: Cli) -> Result<ExitCode, Error> {
             let exact = al.pairs.len();
             if exact == 0 {
                 return Err(Error::Usage(format!(
-                    "{} and {} share no sample times; compare needs traces at the same dt",
+                    "{} and {} do not overlap in time",
                     a.display(),
                     b.display()
                 )));
@@ -285,7 +288,14 @@ fn run_cli(cli: Cli) -> Result<ExitCode, Error> {
                 rel,
                 decade_s: None,
             };
-            println!("{exact} rows at common times");
+            if al.interpolated() {
+                println!(
+                    "{exact} rows of A; B interpolated linearly at A's times (the traces do not \
+                     share their sample times)"
+                );
+            } else {
+                println!("{exact} rows at common times");
+            }
             println!(
                 "{:<28} {:>13} {:>13} {:>13} {:>13}  verdict",
                 "column", "max |Δ|", "at t", "rms", "scale"
@@ -365,6 +375,7 @@ fn run_cli(cli: Cli) -> Result<ExitCode, Error> {
             out,
             threads,
             references,
+            engines,
         } => {
             let opts = RunOptions {
                 threads,
@@ -372,7 +383,7 @@ fn run_cli(cli: Cli) -> Result<ExitCode, Error> {
                 adapter: crossdem::adapters::AdapterOptions::from_env(),
             };
             let references = references.unwrap_or_else(verify::default_references);
-            let report = verify::verify(&cases, &out, &opts, &references)?;
+            let report = verify::verify(&cases, &out, &opts, &references, &engines)?;
             crossdem::report::write_all(&out, &report)?;
             let checks: Vec<&verify::Check> = report.checks().collect();
             let fmt = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.6e}"));

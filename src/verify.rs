@@ -140,12 +140,22 @@ pub fn check_case(
     core: &(Trace, Summary),
     opts: &RunOptions,
     references: &Path,
+    engines: &[String],
 ) -> (Vec<Check>, Vec<EngineResult>, Vec<(String, String)>) {
+    // An empty list means every engine; crossdem is always there (it is what is verified).
+    let wanted = |e: &str| engines.is_empty() || e == "crossdem" || engines.iter().any(|x| x == e);
     let exact = analytic_metrics(setup);
     let mut others: BTreeMap<String, std::result::Result<crate::reference::Obtained, String>> =
         BTreeMap::new();
     let mut out = Vec::new();
     for t in &setup.file.tolerances {
+        let sides = [
+            t.of.as_deref().unwrap_or("crossdem"),
+            t.against.as_deref().unwrap_or("crossdem"),
+        ];
+        if !sides.iter().all(|e| wanted(e)) {
+            continue;
+        }
         let label = match (&t.metric, &t.quantity, t.window) {
             (Some(m), _, _) => m.clone(),
             (None, Some(q), Some([a, b])) => format!("{q} [{a}–{b} s]"),
@@ -219,6 +229,9 @@ pub fn check_case(
                         };
                         if let Some(q) = &t.quantity {
                             let al = align(lt, rt);
+                            if al.interpolated() {
+                                c.source.push_str(" (interpolated: different sample times)");
+                            }
                             let window = t.window.map(|[a, b]| (a, b));
                             if let Some(d) = column_diff(lt, rt, &al, q, window) {
                                 let bound = Bound {
@@ -273,7 +286,13 @@ pub fn check_case(
 
 /// Runs the named cases (all canonical ones if empty) and checks them; writes each run's
 /// outputs under `out/<case>/` and the checks to `out/verify.json`.
-fn verify_case(name: &str, out: &Path, opts: &RunOptions, references: &Path) -> Result<CaseResult> {
+fn verify_case(
+    name: &str,
+    out: &Path,
+    opts: &RunOptions,
+    references: &Path,
+    wanted: &[String],
+) -> Result<CaseResult> {
     let setup = cases::load(name)?;
     let dir = out.join(&setup.name);
     let core = run::run_core(&setup, opts)?;
@@ -285,7 +304,8 @@ fn verify_case(name: &str, out: &Path, opts: &RunOptions, references: &Path) -> 
         trace: core.0.clone(),
         summary: core.1.clone(),
     }];
-    if drop_params(&setup).is_ok() {
+    if drop_params(&setup).is_ok() && (wanted.is_empty() || wanted.iter().any(|e| e == "analytic"))
+    {
         let (atrace, asummary) = run::run_analytic(&setup)?;
         run::write_outputs(&dir, &atrace, &asummary)?;
         engines.push(EngineResult {
@@ -296,7 +316,7 @@ fn verify_case(name: &str, out: &Path, opts: &RunOptions, references: &Path) -> 
             summary: asummary,
         });
     }
-    let (checks, others, errors) = check_case(&setup, &core, opts, references);
+    let (checks, others, errors) = check_case(&setup, &core, opts, references, wanted);
     for o in &others {
         run::write_outputs(&dir, &o.trace, &o.summary)?;
     }
@@ -319,12 +339,22 @@ pub fn default_references() -> std::path::PathBuf {
     }
 }
 
+/// Runs the named cases (all canonical ones if empty) with the named engines (all if empty) and
+/// checks every declared tolerance whose engines are among them.
 pub fn verify(
     names: &[String],
     out: &Path,
     opts: &RunOptions,
     references: &Path,
+    engines: &[String],
 ) -> Result<VerifyReport> {
+    for e in engines {
+        if !["crossdem", "analytic", "yade", "liggghts"].contains(&e.as_str()) {
+            return Err(crate::Error::Usage(format!(
+                "--engines: unknown engine `{e}`; choose from crossdem, yade, liggghts, analytic"
+            )));
+        }
+    }
     let names: Vec<String> = if names.is_empty() {
         cases::CANONICAL
             .iter()
@@ -352,7 +382,7 @@ pub fn verify(
     let results: Vec<Result<CaseResult>> = names
         .par_iter()
         .map(|name| {
-            let r = verify_case(name, out, &inner, references);
+            let r = verify_case(name, out, &inner, references, engines);
             bar.inc(1);
             bar.set_message(name.clone());
             r

@@ -576,6 +576,7 @@ fn reports_of_a_real_verify_run() {
         tmp.path(),
         &opts,
         &verify::default_references(),
+        &[],
     )
     .unwrap();
     report::write_all(tmp.path(), &report).unwrap();

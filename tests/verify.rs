@@ -104,3 +104,77 @@ fn verify_passes_against_stored_references_without_engines() {
     assert!(text.contains("stored"), "{text}");
     assert!(!text.contains("FAIL"), "{text}");
 }
+
+/// The list of expected disagreements stays true: an entry whose engines actually agree fails,
+/// one that really disagrees passes.
+#[test]
+fn an_expected_disagreement_that_disappears_fails() {
+    let dir = tempfile::tempdir().unwrap();
+    let case = std::fs::read_to_string("cases/drop-damped.toml").unwrap();
+    let write = |name: &str, abs: &str| {
+        let extra = format!(
+            "\n[[tolerances]]\nquantity = \"ball.z\"\nagainst = \"yade\"\nabs = {abs}\n\
+             expected_disagreement = true\nreason = \"test entry\"\n"
+        );
+        let p = dir.path().join(name);
+        std::fs::write(&p, format!("{case}{extra}")).unwrap();
+        p
+    };
+    let envs = [("CROSSDEM_YADE_PYTHON", "/nonexistent/python3")];
+    let out = dir.path().join("out");
+    // The engines agree to 3e-14 m: "expected to exceed 1e-9" is no longer true.
+    let agree = write("agree.toml", "1e-9");
+    let (code, text) = crossdem(
+        &[
+            "verify",
+            agree.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--engines",
+            "yade",
+        ],
+        &envs,
+    );
+    assert_eq!(code, Some(1), "{text}");
+    assert!(text.contains("expected disagreement but within"), "{text}");
+    // Below round-off they do differ: the listed disagreement holds.
+    let differ = write("differ.toml", "1e-20");
+    let (code, text) = crossdem(
+        &[
+            "verify",
+            differ.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--engines",
+            "yade",
+        ],
+        &envs,
+    );
+    assert_eq!(code, Some(0), "{text}");
+}
+
+#[test]
+fn engines_flag_limits_the_checks_and_rejects_unknown_names() {
+    let out = tempfile::tempdir().unwrap();
+    let o = out.path().to_str().unwrap();
+    let (code, text) = crossdem(
+        &[
+            "verify",
+            "drop-elastic",
+            "--out",
+            o,
+            "--engines",
+            "analytic",
+        ],
+        &[],
+    );
+    assert_eq!(code, Some(0), "{text}");
+    assert!(
+        !text.contains("vs yade") && !text.contains("vs liggghts"),
+        "{text}"
+    );
+    assert!(text.contains("crossdem vs analytic"), "{text}");
+    let (code, text) = crossdem(&["verify", "--out", o, "--engines", "yad"], &[]);
+    assert_eq!(code, Some(2), "{text}");
+    assert!(text.contains("unknown engine `yad`"), "{text}");
+}

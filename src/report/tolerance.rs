@@ -146,11 +146,12 @@ pub fn diff_series(case: &CaseResult, c: &Check) -> Option<DiffSeries> {
         q,
     };
     let mut scale = 0.0f64;
-    for &(i, j) in &al.pairs {
+    for (k, &(i, _)) in al.pairs.iter().enumerate() {
+        let bv = al.b_value(vb, k);
         s.t.push(ta[i]);
-        s.d.push((va[i] - vb[j]).abs());
+        s.d.push((va[i] - bv).abs());
         if s.inside(ta[i]) {
-            scale = scale.max(vb[j].abs());
+            scale = scale.max(bv.abs());
         }
     }
     s.scale = c.reference.unwrap_or(scale);

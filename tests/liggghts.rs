@@ -762,3 +762,25 @@ fn every_sphere_mass_is_written_explicitly() {
         .main()
         .contains("compute         pgl all pair/gran/local id delta"));
 }
+
+/// Regression: LIGGGHTS 3.8 sometimes writes stray non-UTF-8 bytes after its ERROR line; a
+/// strict read of the log failed and the error came out as a bare "exit status 1" (flaky under
+/// load). The log is read lossily now.
+#[test]
+fn an_error_line_followed_by_invalid_utf8_is_still_found() {
+    let dir = tempfile::tempdir().unwrap();
+    let fake = fake_binary(
+        dir.path(),
+        "printf 'ERROR: Unknown command: fixx integr all nve/sphere (./src/input.cpp:259)\\n \\170\\376\\176\\126 (./src/input.cpp:259)' > log.lammps\nexit 1",
+    );
+    let setup = cases::load("drop-damped").unwrap();
+    let a = AdapterOptions {
+        liggghts_binary: Some(fake),
+        ..Default::default()
+    };
+    let e = liggghts::run(&setup, &a).unwrap_err().to_string();
+    assert!(
+        e.contains("ERROR: Unknown command: fixx integr all nve/sphere"),
+        "{e}"
+    );
+}

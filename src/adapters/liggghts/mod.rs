@@ -144,7 +144,12 @@ pub fn doctor() -> String {
 
 /// The first `ERROR…` line LIGGGHTS wrote (to its log, else stdout, else stderr), verbatim.
 fn error_line(workdir: &Path, stdout: &str, stderr: &str) -> Option<String> {
-    let log = std::fs::read_to_string(workdir.join(LOG)).unwrap_or_default();
+    // Read lossily: LIGGGHTS 3.8 sometimes writes stray bytes after its ERROR line (seen: a
+    // repeated "(./src/input.cpp:259)" preceded by garbage), and a strict UTF-8 read of such a
+    // log fails and would hide the error.
+    let log = std::fs::read(workdir.join(LOG))
+        .map(|b| String::from_utf8_lossy(&b).into_owned())
+        .unwrap_or_default();
     [log.as_str(), stdout, stderr].iter().find_map(|t| {
         t.lines()
             .map(str::trim)
@@ -282,7 +287,9 @@ pub fn run(setup: &Setup, opts: &AdapterOptions) -> Result<ExternalRun> {
             &done.stderr,
         ));
     }
-    let log = std::fs::read_to_string(dir.join(LOG)).unwrap_or_default();
+    let log = std::fs::read(dir.join(LOG))
+        .map(|b| String::from_utf8_lossy(&b).into_owned())
+        .unwrap_or_default();
     let version = version_in(&log).unwrap_or_else(|| "unknown".into());
     if !dir.join(THERMO).exists() {
         // Exit 0 and no thermo log: the run loop never started, e.g. a SIGTERM during set-up

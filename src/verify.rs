@@ -2,7 +2,8 @@
 //!
 //! The core always runs live. Another engine a tolerance names runs live where it is installed
 //! and is read from `reference/` where it is not; every check says which (`source`). The exact
-//! solutions and the core's own bounds are checked too. (Issue 5 adds the reports.)
+//! solutions and the core's own bounds are checked too; [`crate::report`] turns the result into
+//! HTML, Markdown, JSON and JUnit.
 
 use crate::analytic::drop::{stack_e0, DropSolution};
 use crate::cases;

@@ -86,8 +86,18 @@ fn tolerance_text(t: &ToleranceSpec) -> String {
     s
 }
 
+/// The tolerance's bound: the one mechanism behind metric and quantity checks alike.
+fn bound(t: &ToleranceSpec) -> Bound {
+    Bound {
+        abs: t.abs,
+        rel: t.rel,
+        decade_s: t.growth_decade_s,
+    }
+}
+
+/// A metric difference within its (time-independent) bound.
 fn within(t: &ToleranceSpec, d: f64, scale: f64) -> bool {
-    t.abs.is_none_or(|a| d <= a) && t.rel.is_none_or(|r| d <= r * scale)
+    d <= bound(t).at(0.0, scale)
 }
 
 /// One engine's results in a verification run.
@@ -235,11 +245,7 @@ pub fn check_case(
                             }
                             let window = t.window.map(|[a, b]| (a, b));
                             if let Some(d) = column_diff(lt, rt, &al, q, window) {
-                                let bound = Bound {
-                                    abs: t.abs,
-                                    rel: t.rel,
-                                    decade_s: t.growth_decade_s,
-                                };
+                                let bound = bound(t);
                                 c.difference = Some(d.max_abs);
                                 c.reference = Some(d.scale);
                                 c.first_exceeded_at =

@@ -100,6 +100,28 @@ pub struct Provenance {
     pub crossdem_version: String,
 }
 
+impl Provenance {
+    /// The provenance of a run of `generated` by `inv`, made now.
+    pub fn of_run(
+        engine: &str,
+        engine_version: String,
+        variant: String,
+        generated: &Generated,
+        inv: &process::Invocation,
+    ) -> Provenance {
+        Provenance {
+            engine: engine.into(),
+            engine_version,
+            variant,
+            script_sha256: generated.sha256(),
+            command: inv.display(),
+            date: today(),
+            declared: generated.declared.clone(),
+            crossdem_version: env!("CARGO_PKG_VERSION").into(),
+        }
+    }
+}
+
 /// The result of an external run.
 #[derive(Debug, Clone)]
 pub struct ExternalRun {

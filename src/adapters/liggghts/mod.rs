@@ -343,20 +343,12 @@ pub fn run(setup: &Setup, opts: &AdapterOptions) -> Result<ExternalRun> {
         Err(e) => return Err(fail(work, format!("truncated output: {e}"), &done.stderr)),
     };
     let ranks = opts.mpi.unwrap_or(1);
-    let provenance = Provenance {
-        engine: ENGINE.into(),
-        engine_version: version,
-        variant: if ranks == 1 {
-            "1 rank".into()
-        } else {
-            format!("{ranks} ranks")
-        },
-        script_sha256: generated.sha256(),
-        command: inv.display(),
-        date: super::today(),
-        declared: generated.declared.clone(),
-        crossdem_version: env!("CARGO_PKG_VERSION").into(),
+    let variant = if ranks == 1 {
+        "1 rank".into()
+    } else {
+        format!("{ranks} ranks")
     };
+    let provenance = Provenance::of_run(ENGINE, version, variant, &generated, &inv);
     Ok(ExternalRun {
         trace,
         wall: done.wall,

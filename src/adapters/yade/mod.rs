@@ -791,16 +791,13 @@ pub fn run(setup: &Setup, opts: &AdapterOptions) -> Result<ExternalRun> {
                 .next()
                 .unwrap_or("unknown")
                 .to_string();
-            let provenance = Provenance {
-                engine: ENGINE.into(),
-                engine_version: version,
-                variant: opts.precision.name().into(),
-                script_sha256: generated.sha256(),
-                command: inv.display(),
-                date: super::today(),
-                declared: generated.declared.clone(),
-                crossdem_version: env!("CARGO_PKG_VERSION").into(),
-            };
+            let provenance = Provenance::of_run(
+                ENGINE,
+                version,
+                opts.precision.name().into(),
+                &generated,
+                &inv,
+            );
             Ok(ExternalRun {
                 trace,
                 wall: done.wall,

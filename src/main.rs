@@ -81,6 +81,10 @@ enum Command {
         /// No progress bar.
         #[arg(long, short)]
         quiet: bool,
+        /// Run the core under the conventions of this engine (tangential and rolling history,
+        /// wall arm, step-0 history, wall rolling spin); the output is named crossdem@ENGINE.
+        #[arg(long = "as", value_enum, value_name = "ENGINE")]
+        as_engine: Option<Engine>,
         #[command(flatten)]
         external: ExternalArgs,
     },
@@ -190,6 +194,7 @@ fn run_cli(cli: Cli) -> Result<ExitCode, Error> {
             dt,
             threads,
             quiet,
+            as_engine,
             external,
         } => {
             if threads == Some(0) {
@@ -208,7 +213,27 @@ fn run_cli(cli: Cli) -> Result<ExitCode, Error> {
                 progress: !quiet,
                 adapter: external.options()?,
             };
-            let outcome = run::run(&setup, engine, &opts)?;
+            let mimic = match as_engine {
+                Some(e) if engine != Engine::Crossdem => {
+                    return Err(Error::Usage(format!(
+                        "--as {} applies to the core (--engine crossdem), not to {}",
+                        e.name(),
+                        engine.name()
+                    )))
+                }
+                Some(e) => {
+                    let c = crossdem::adapters::conventions_of(e, setup.conventions).ok_or_else(
+                        || Error::Usage("--as: give yade or liggghts".into()),
+                    )?;
+                    setup.conventions = c;
+                    Some(e)
+                }
+                None => None,
+            };
+            let mut outcome = run::run(&setup, engine, &opts)?;
+            if let Some(e) = mimic {
+                outcome.summary.run.engine = format!("crossdem@{}", e.name());
+            }
             run::write_outcome(&out, &outcome)?;
             if let Some(d) = &outcome.workdir {
                 println!("work files kept in {}", d.display());
@@ -226,7 +251,7 @@ fn run_cli(cli: Cli) -> Result<ExitCode, Error> {
                 summary.run.steps,
                 summary.run.wall_time_s,
                 summary.run.particle_steps_per_s,
-                out.join(engine.name()).display()
+                out.join(&summary.run.engine).display()
             );
             for (k, v) in &summary.metrics {
                 match v {

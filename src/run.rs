@@ -194,6 +194,19 @@ fn progress_bar(steps: u64, show: bool, label: &str) -> indicatif::ProgressBar {
 }
 
 /// Runs the Rust core on a validated scene.
+/// The core under the conventions of `engine` (see [`crate::adapters::conventions_of`]); its
+/// summary names it `crossdem@ENGINE`.
+pub fn run_core_as(setup: &Setup, engine: Engine, opts: &RunOptions) -> Result<(Trace, Summary)> {
+    let Some(conventions) = crate::adapters::conventions_of(engine, setup.conventions) else {
+        return run_core(setup, opts);
+    };
+    let mut s = setup.clone();
+    s.conventions = conventions;
+    let (trace, mut summary) = run_core(&s, opts)?;
+    summary.run.engine = format!("crossdem@{}", engine.name());
+    Ok((trace, summary))
+}
+
 pub fn run_core(setup: &Setup, opts: &RunOptions) -> Result<(Trace, Summary)> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(opts.threads.unwrap_or(0))

@@ -154,7 +154,9 @@ pub fn check_case(
     engines: &[String],
 ) -> (Vec<Check>, Vec<EngineResult>, Vec<(String, String)>) {
     // An empty list means every engine; crossdem is always there (it is what is verified).
-    let wanted = |e: &str| engines.is_empty() || e == "crossdem" || engines.iter().any(|x| x == e);
+    let wanted = |e: &str| {
+        engines.is_empty() || e.starts_with("crossdem") || engines.iter().any(|x| x == e)
+    };
     let exact = analytic_metrics(setup);
     let mut others: BTreeMap<String, std::result::Result<crate::reference::Obtained, String>> =
         BTreeMap::new();
@@ -209,10 +211,24 @@ pub fn check_case(
                 c.pair = format!("{of} vs {against}");
                 for name in [of, against.as_str()] {
                     if name != "crossdem" && !others.contains_key(name) {
-                        let got = match engine_named(name) {
-                            Some(engine) => live_or_stored(setup, engine, opts, references)
-                                .map_err(|e| e.to_string()),
-                            None => Err(format!("unknown engine `{name}`")),
+                        let got = match (name.strip_prefix("crossdem@"), engine_named(name)) {
+                            // The core as another engine runs live, like the core itself.
+                            (Some(mimic), _) => match engine_named(mimic) {
+                                Some(engine) => run::run_core_as(setup, engine, opts)
+                                    .map(|(trace, summary)| crate::reference::Obtained {
+                                        trace,
+                                        summary,
+                                        provenance: None,
+                                        source: crate::reference::Source::Live,
+                                    })
+                                    .map_err(|e| e.to_string()),
+                                None => Err(format!("unknown engine `{name}`")),
+                            },
+                            (None, Some(engine)) => {
+                                live_or_stored(setup, engine, opts, references)
+                                    .map_err(|e| e.to_string())
+                            }
+                            (None, None) => Err(format!("unknown engine `{name}`")),
                         };
                         others.insert(name.to_string(), got);
                     }
@@ -277,11 +293,15 @@ pub fn check_case(
     for (name, o) in others {
         match o {
             Ok(o) => engines.push(EngineResult {
-                engine: name,
                 source: o.source.to_string(),
-                version: o.provenance.map_or("unknown".into(), |p| {
-                    format!("{} ({})", p.engine_version, p.variant)
-                }),
+                version: match &o.provenance {
+                    Some(p) => format!("{} ({})", p.engine_version, p.variant),
+                    None if name.starts_with("crossdem@") => {
+                        format!("{} (conventions of {})", env!("CARGO_PKG_VERSION"), &name[9..])
+                    }
+                    None => "unknown".into(),
+                },
+                engine: name,
                 trace: o.trace,
                 summary: o.summary,
             }),

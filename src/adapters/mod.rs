@@ -14,11 +14,23 @@ pub mod process;
 pub mod yade;
 
 use crate::error::{Error, Result};
-use crate::scene::Setup;
+use crate::scene::{Conventions, Setup};
 use crate::trace::Trace;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
+
+/// The core conventions under which it reproduces `engine` running this scene's generated
+/// script or deck (CASES.md; each convention's doc names the engine it mimics). What the
+/// adapter takes from the scene (YADE's plane kind follows `wall_torque_arm`) is kept.
+pub fn conventions_of(engine: crate::run::Engine, scene: Conventions) -> Option<Conventions> {
+    use crate::run::Engine;
+    match engine {
+        Engine::Yade => Some(yade::conventions(scene)),
+        Engine::Liggghts => Some(liggghts::conventions(scene)),
+        Engine::Crossdem | Engine::Analytic => None,
+    }
+}
 
 /// Default wall-clock limit of one external run.
 pub const DEFAULT_TIMEOUT: Duration = Duration::from_secs(600);

@@ -3,7 +3,7 @@
 
 use super::energy::ContactEnergy;
 use super::model::PairParams;
-use crate::scene::HistoryUpdate;
+use crate::scene::{HistoryUpdate, RollingHistory};
 use nalgebra::Vector3;
 
 type V3 = Vector3<f64>;
@@ -24,6 +24,9 @@ pub struct Kinematics {
     pub v_rel: V3,
     pub w_a: V3,
     pub w_b: V3,
+    /// The relative spin of a on b that loads the rolling spring: ω_a − ω_b, except on a plane
+    /// under the `omega-arm-ratio` convention.
+    pub w_roll: V3,
 }
 
 /// A spring with a slider: its elongation, and the values of the previous step that the
@@ -84,9 +87,13 @@ pub struct StepContext {
     /// Time over which dissipation is integrated: dt, or 0 at the set-up evaluation (no motion
     /// has happened yet).
     pub work_dt: f64,
-    /// False at the set-up evaluation under the LIGGGHTS convention.
+    /// False at the set-up evaluation under the LIGGGHTS convention: the tangential increment
+    /// is neither applied nor stored, the rolling increment applied but not stored (LIGGGHTS'
+    /// `shearupdate = 0` guards the one; `epsd2` always adds the other, into a history that the
+    /// set-up pass does not keep).
     pub update_history: bool,
     pub history: HistoryUpdate,
+    pub rolling_history: RollingHistory,
 }
 
 /// Carries a history vector into the current tangent plane.
@@ -178,22 +185,26 @@ pub fn evaluate(
 
     // Rolling spring and slider (Iwashita–Oda), acting on the relative rolling of a on b.
     if let (Some(r), Some(rh)) = (p.rolling, h.rolling.as_mut()) {
-        follow_normal(rh, n, k, ctx);
-        let wr = k.w_a - k.w_b;
-        let wr = wr - n * wr.dot(&n);
-        if ctx.update_history {
-            rh.s += wr * ctx.dt;
+        if ctx.rolling_history == RollingHistory::AsTangential {
+            follow_normal(rh, n, k, ctx);
         }
-        let mut m = -r.kr * rh.s;
+        let wr = k.w_roll - n * k.w_roll.dot(&n);
+        let mut s = rh.s + wr * ctx.dt;
+        let mut m = -r.kr * s;
         let cap = r.cap_arm * fn_;
         let norm = m.norm();
         if norm > cap {
             m = if norm > 0.0 { m * (cap / norm) } else { m };
-            rh.s = -m / r.kr;
+            s = -m / r.kr;
         }
-        let e_new = 0.5 * r.kr * rh.s.norm_squared();
+        if ctx.update_history {
+            rh.s = s;
+        }
+        // The moment's work is against the bodies' actual relative spin, whatever loaded it.
+        let spin = k.w_a - k.w_b;
+        let e_new = 0.5 * r.kr * s.norm_squared();
         energy.el_rolling = e_new;
-        energy.diss_rolling = spring_dissipation(rh, m, e_new, wr, ctx.work_dt);
+        energy.diss_rolling = spring_dissipation(rh, m, e_new, spin, ctx.work_dt);
         rh.f_prev = m;
         rh.e_prev = e_new;
         torque_a += m;
@@ -223,9 +234,7 @@ pub fn close(g: &Geometry, k: &Kinematics, h: &History, ctx: &StepContext) -> Co
         e.diss_tangential_slip = total - by_dashpot;
     }
     if let Some(rh) = &h.rolling {
-        let wr = k.w_a - k.w_b;
-        let wr = wr - g.n * wr.dot(&g.n);
-        e.diss_rolling = spring_dissipation(rh, V3::zeros(), 0.0, wr, ctx.work_dt);
+        e.diss_rolling = spring_dissipation(rh, V3::zeros(), 0.0, k.w_a - k.w_b, ctx.work_dt);
     }
     e
 }

@@ -5,7 +5,9 @@ use super::energy::{ContactEnergy, Energy};
 use super::law::{self, Geometry, History, Kinematics, Response, StepContext};
 use super::model::{reduced_mass, rolling_radius, ContactRule, PairParams};
 use crate::error::{Error, Result};
-use crate::scene::{HistoryAtStep0, HistoryUpdate, Plane, Setup, WallTorqueArm};
+use crate::scene::{
+    HistoryAtStep0, HistoryUpdate, Plane, RollingHistory, Setup, WallRollingSpin, WallTorqueArm,
+};
 use nalgebra::Vector3;
 use rayon::prelude::*;
 use std::time::{Duration, Instant};
@@ -52,6 +54,8 @@ pub struct World {
     history_update: HistoryUpdate,
     wall_arm: WallTorqueArm,
     history_at_step0: HistoryAtStep0,
+    rolling_history: RollingHistory,
+    wall_rolling_spin: WallRollingSpin,
     pairs: Vec<Contact>,
     walls: Vec<Contact>,
     /// Normal force summed over each plane's contacts at the current step, N.
@@ -89,6 +93,8 @@ impl World {
             history_update: setup.conventions.tangential_history,
             wall_arm: setup.conventions.wall_torque_arm,
             history_at_step0: setup.conventions.history_at_step0,
+            rolling_history: setup.conventions.rolling_history,
+            wall_rolling_spin: setup.conventions.wall_rolling_spin,
             pairs: Vec::new(),
             walls: Vec::new(),
             plane_force: vec![0.0; setup.planes.len()],
@@ -111,6 +117,7 @@ impl World {
             work_dt: 0.0,
             update_history: w.history_at_step0 == HistoryAtStep0::Store,
             history: w.history_update,
+            rolling_history: w.rolling_history,
         };
         w.compute_forces(&ctx);
         w.check_finite()?;
@@ -150,6 +157,7 @@ impl World {
             work_dt: dt,
             update_history: true,
             history: self.history_update,
+            rolling_history: self.rolling_history,
         };
         self.compute_forces(&ctx);
 
@@ -228,14 +236,23 @@ impl World {
             v_rel: vb - va,
             w_a: self.omega[a],
             w_b: self.omega[b],
+            w_roll: self.omega[a] - self.omega[b],
         }
     }
 
     fn wall_kinematics(&self, b: usize, g: &Geometry) -> Kinematics {
+        let w_roll = match self.wall_rolling_spin {
+            WallRollingSpin::Omega => -self.omega[b],
+            WallRollingSpin::OmegaArmRatio => {
+                let r = self.radius[b];
+                -self.omega[b] * ((r - 0.5 * g.delta) / (r - g.delta))
+            }
+        };
         Kinematics {
             v_rel: self.vel[b] + self.omega[b].cross(&(-g.arm_b * g.n)),
             w_a: V3::zeros(),
             w_b: self.omega[b],
+            w_roll,
         }
     }
 

@@ -95,8 +95,11 @@ pub struct TimeSpec {
     pub duration: f64,
 }
 
-/// Conventions on which YADE and LIGGGHTS differ; the core follows either (CASES.md).
-/// Defaults follow LIGGGHTS, whose integrator convention the core shares.
+/// Conventions on which YADE and LIGGGHTS differ; the core follows either (CASES.md), and
+/// `crossdem run --as ENGINE` / a tolerance's `crossdem@ENGINE` side pick an engine's set.
+/// Where the engines differ in a choice of discretisation the defaults follow LIGGGHTS, whose
+/// integrator convention the core shares; for the rolling spring they are the plain physics
+/// (relative spin ω, moment kept in the tangent plane), from which LIGGGHTS departs.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Conventions {
@@ -109,6 +112,12 @@ pub struct Conventions {
     /// Whether the spring histories are incremented in the force evaluation at t = 0.
     #[serde(default)]
     pub history_at_step0: HistoryAtStep0,
+    /// How the rolling spring follows a turning contact normal.
+    #[serde(default)]
+    pub rolling_history: RollingHistory,
+    /// What relative spin a sphere–plane contact feeds into its rolling spring.
+    #[serde(default)]
+    pub wall_rolling_spin: WallRollingSpin,
 }
 
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -139,6 +148,32 @@ pub enum HistoryAtStep0 {
     Skip,
     /// The first evaluation stores it like any other (YADE).
     Store,
+}
+
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RollingHistory {
+    /// Turned with the contact frame exactly as the tangential history is (projected or
+    /// rotated), so the rolling moment stays in the tangent plane (YADE turns it, as `rotate`).
+    /// The default, although LIGGGHTS does otherwise: a moment that keeps a normal part acts as
+    /// an unintended twisting moment.
+    #[default]
+    AsTangential,
+    /// Never turned: the stored moment keeps whatever normal component the turning normal gives
+    /// it, and only the increment is taken in the tangent plane (LIGGGHTS' `epsd2`).
+    Keep,
+}
+
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum WallRollingSpin {
+    /// The sphere's spin ω (YADE `Box` and `Wall`).
+    #[default]
+    Omega,
+    /// ω·(R − δ/2)/(R − δ): LIGGGHTS' surface model scales a wall contact's spin by the contact
+    /// radius over the centre distance before the rolling model sees it, so its rolling spring
+    /// loads δ/(2R) relatively faster.
+    OmegaArmRatio,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]

@@ -6,7 +6,10 @@ pub mod format;
 mod grid;
 mod validate;
 
-pub use format::{Conventions, Field, HistoryAtStep0, HistoryUpdate, SceneFile, WallTorqueArm};
+pub use format::{
+    Conventions, Field, HistoryAtStep0, HistoryUpdate, RollingHistory, SceneFile, WallRollingSpin,
+    WallTorqueArm,
+};
 pub use grid::SplitMix64;
 pub use validate::{
     Material, Plane, ResolvedSummary, Setup, Sphere, Track, CRITICAL_STEP_SAFETY_NOTE,

@@ -18,8 +18,16 @@ pub const CRITICAL_STEP_SAFETY_NOTE: &str =
 /// than intent, and the run would not finish in a CI job anyway.
 const MAX_STEPS: f64 = 1e10;
 
-/// Engines a tolerance may compare against.
-pub const KNOWN_ENGINES: &[&str] = &["analytic", "crossdem", "yade", "liggghts"];
+/// Engines a tolerance may compare against. `crossdem@ENGINE` is the core run under that
+/// engine's conventions (`adapters::conventions_of`).
+pub const KNOWN_ENGINES: &[&str] = &[
+    "analytic",
+    "crossdem",
+    "crossdem@yade",
+    "crossdem@liggghts",
+    "yade",
+    "liggghts",
+];
 
 #[derive(Debug, Clone)]
 pub struct Material {
@@ -747,10 +755,13 @@ pub(super) fn validate(f: SceneFile, path: &Path) -> Result<Setup, SceneError> {
             )),
         }
         if let Some(of) = &t.of {
-            if !["crossdem", "yade", "liggghts"].contains(&of.as_str()) {
+            if of == "analytic" || !KNOWN_ENGINES.contains(&of.as_str()) {
                 return Err(c.err(
                     format!("{p}.of"),
-                    format!("unknown engine `{of}`; one of crossdem, yade, liggghts"),
+                    format!(
+                        "unknown engine `{of}`; one of {}",
+                        KNOWN_ENGINES[1..].join(", ")
+                    ),
                 ));
             }
             if t.against.as_deref() == Some("analytic") {

@@ -14,13 +14,30 @@ pub mod parse;
 use super::{engine_error, failure_text, process, run_error, AdapterOptions, ExternalRun};
 use super::{Generated, Provenance, WorkDir};
 use crate::error::{Error, Result};
-use crate::scene::Setup;
+use crate::scene::{
+    Conventions, HistoryAtStep0, HistoryUpdate, RollingHistory, Setup, WallRollingSpin,
+    WallTorqueArm,
+};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 pub use deck::{plan, Plan, DECK, LOG, PACKING, PAIRS, THERMO};
 
 pub const ENGINE: &str = "liggghts";
+
+/// LIGGGHTS' conventions: the tangential history projected onto the new tangent plane
+/// (`tangential_model_history.h`), wall torque arm R − δ/2, no spring history stored in the
+/// set-up pass (`shearupdate = 0`), the `epsd2` rolling moment never turned, and a wall contact's
+/// spin scaled by (R − δ/2)/(R − δ) (`surface_model_default.h`).
+pub fn conventions(_scene: Conventions) -> Conventions {
+    Conventions {
+        tangential_history: HistoryUpdate::Project,
+        wall_torque_arm: WallTorqueArm::RMinusHalfDelta,
+        history_at_step0: HistoryAtStep0::Skip,
+        rolling_history: RollingHistory::Keep,
+        wall_rolling_spin: WallRollingSpin::OmegaArmRatio,
+    }
+}
 
 /// The deck and packing of a scene, or why LIGGGHTS cannot run it exactly.
 pub fn generate(setup: &Setup) -> Result<Generated> {

@@ -11,7 +11,10 @@ use super::{
 use super::{Provenance, WorkDir};
 use crate::dem::model::{ContactRule, Damping};
 use crate::error::{Error, Result};
-use crate::scene::{Field, Setup, WallTorqueArm};
+use crate::scene::{
+    Conventions, Field, HistoryAtStep0, HistoryUpdate, RollingHistory, Setup, WallRollingSpin,
+    WallTorqueArm,
+};
 use crate::trace::Trace;
 use std::path::{Path, PathBuf};
 
@@ -297,6 +300,20 @@ fn axis_of(n: &nalgebra::Vector3<f64>) -> Option<(usize, i32)> {
             None
         }
     })
+}
+
+/// YADE's conventions for the generated script: the tangential and rolling histories rotated
+/// with the contact frame (`ScGeom::rotate`, `ScGeom6D`), the wall arm of the plane kind the
+/// scene's `wall_torque_arm` selects (`Box` R − δ/2, `Wall` R − δ), history stored from the
+/// first step, and the plain spin in the rolling spring.
+pub fn conventions(scene: Conventions) -> Conventions {
+    Conventions {
+        tangential_history: HistoryUpdate::Rotate,
+        wall_torque_arm: scene.wall_torque_arm,
+        history_at_step0: HistoryAtStep0::Store,
+        rolling_history: RollingHistory::AsTangential,
+        wall_rolling_spin: WallRollingSpin::Omega,
+    }
 }
 
 /// The script and packing for a scene, or why YADE cannot run it exactly.

@@ -222,9 +222,8 @@ fn run_cli(cli: Cli) -> Result<ExitCode, Error> {
                     )))
                 }
                 Some(e) => {
-                    let c = crossdem::adapters::conventions_of(e, setup.conventions).ok_or_else(
-                        || Error::Usage("--as: give yade or liggghts".into()),
-                    )?;
+                    let c = crossdem::adapters::conventions_of(e, setup.conventions)
+                        .ok_or_else(|| Error::Usage("--as: give yade or liggghts".into()))?;
                     setup.conventions = c;
                     Some(e)
                 }

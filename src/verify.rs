@@ -154,9 +154,8 @@ pub fn check_case(
     engines: &[String],
 ) -> (Vec<Check>, Vec<EngineResult>, Vec<(String, String)>) {
     // An empty list means every engine; crossdem is always there (it is what is verified).
-    let wanted = |e: &str| {
-        engines.is_empty() || e.starts_with("crossdem") || engines.iter().any(|x| x == e)
-    };
+    let wanted =
+        |e: &str| engines.is_empty() || e.starts_with("crossdem") || engines.iter().any(|x| x == e);
     let exact = analytic_metrics(setup);
     let mut others: BTreeMap<String, std::result::Result<crate::reference::Obtained, String>> =
         BTreeMap::new();
@@ -224,10 +223,8 @@ pub fn check_case(
                                     .map_err(|e| e.to_string()),
                                 None => Err(format!("unknown engine `{name}`")),
                             },
-                            (None, Some(engine)) => {
-                                live_or_stored(setup, engine, opts, references)
-                                    .map_err(|e| e.to_string())
-                            }
+                            (None, Some(engine)) => live_or_stored(setup, engine, opts, references)
+                                .map_err(|e| e.to_string()),
                             (None, None) => Err(format!("unknown engine `{name}`")),
                         };
                         others.insert(name.to_string(), got);
@@ -297,7 +294,11 @@ pub fn check_case(
                 version: match &o.provenance {
                     Some(p) => format!("{} ({})", p.engine_version, p.variant),
                     None if name.starts_with("crossdem@") => {
-                        format!("{} (conventions of {})", env!("CARGO_PKG_VERSION"), &name[9..])
+                        format!(
+                            "{} (conventions of {})",
+                            env!("CARGO_PKG_VERSION"),
+                            &name[9..]
+                        )
                     }
                     None => "unknown".into(),
                 },

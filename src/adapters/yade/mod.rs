@@ -233,6 +233,126 @@ fn series_values(
     Ok(y.into_iter().map(|v| v.map_or(0.0, |v| 1.0 / v)).collect())
 }
 
+/// Per-material values combined by the minimum (YADE's friction angle and rolling cap), or
+/// why none exist. A material no rule gives a value to gets 0.
+fn min_values(
+    n: usize,
+    pairs: &[(usize, usize, f64)],
+    what: &str,
+    names: &[String],
+) -> std::result::Result<Vec<f64>, String> {
+    let mut v = vec![f64::INFINITY; n];
+    for &(a, b, x) in pairs {
+        v[a] = v[a].min(x);
+        v[b] = v[b].min(x);
+    }
+    for &(a, b, x) in pairs {
+        if v[a].min(v[b]) != x {
+            return Err(format!(
+                "YADE takes the smaller {what} of two materials; no per-material values give \
+                 {x} between `{}` and `{}`",
+                names[a], names[b]
+            ));
+        }
+    }
+    Ok(v
+        .into_iter()
+        .map(|x| if x.is_finite() { x } else { 0.0 })
+        .collect())
+}
+
+/// The double whose tangent is μ exactly, where one exists next to atan(μ): YADE's cap is
+/// tan(frictionAngle)·f_n, and atan(0.5) gives back 0.49999999999999994.
+fn exact_angle(mu: f64) -> f64 {
+    let phi = mu.atan();
+    [phi, phi.next_up(), phi.next_down()]
+        .into_iter()
+        .find(|p| p.tan() == mu)
+        .unwrap_or(phi)
+}
+
+/// CohFrictMat's per-material young, poisson, alphaKr and etaRoll.
+struct CohFrictValues {
+    young: Vec<f64>,
+    poisson: Vec<f64>,
+    alpha_kr: Vec<f64>,
+    eta_roll: Vec<f64>,
+}
+
+/// Solves CohFrictMat's per-material values for a scene with rolling resistance.
+///
+/// `Ip2_CohFrictMat_CohFrictMat_CohFrictPhys` with `ScGeom6D` radii D_a, D_b (both the sphere
+/// radius on a `Box`) gives k_n = H(E_a·D_a, E_b·D_b), k_s = H(E_a·D_a·ν_a, E_b·D_b·ν_b),
+/// k_r = D_a·D_b·k_s·H(α_a, α_b) and the rolling cap min(η_a·D_a, η_b·D_b)·|f_n|, H the
+/// harmonic mean 2xy/(x+y) = 2·(x in series with y). With every sphere of one radius r the
+/// series solution of the ViscEl path carries over: E = x/(2r) for the k_n series values x,
+/// ν from the k_s ones, α from k_r/(r²·k_s) and η = μ_r·R*/r.
+fn cohfrict_values(
+    setup: &Setup,
+    pairs: &[(usize, usize, ContactRule, Option<f64>, bool)],
+    kn: &[f64],
+    ks: &[f64],
+    names: &[String],
+) -> Result<CohFrictValues> {
+    let r = setup.spheres.first().map_or(1.0, |s| s.radius);
+    if setup.spheres.iter().any(|s| s.radius != r) {
+        return Err(unsupported(
+            setup,
+            "rolling resistance between spheres of different radii: CohFrictMat's per-material \
+             young, alphaKr and etaRoll cannot give k_n, k_r = k_s·R*² and the cap μ_r·R*·f_n \
+             of every pair (they depend on the pair's radii); ENGINES.md §5",
+        ));
+    }
+    if !setup.planes.is_empty() && setup.conventions.wall_torque_arm == WallTorqueArm::RMinusDelta
+    {
+        return Err(unsupported(
+            setup,
+            "rolling resistance needs Box planes in YADE (this build has no \
+             Ig2_Wall_Sphere_ScGeom6D), whose torque arm is R − δ/2; the scene asks for R − δ \
+             (set conventions.wall_torque_arm = \"r-minus-half-delta\")",
+        ));
+    }
+    let nm = kn.len();
+    let young: Vec<f64> = kn.iter().map(|x| x / (2.0 * r)).collect();
+    let poisson: Vec<f64> = (0..nm)
+        .map(|i| if kn[i] > 0.0 { ks[i] / kn[i] } else { 0.0 })
+        .collect();
+    let roll = |f: &dyn Fn(&ContactRule, f64, f64) -> f64| -> Vec<(usize, usize, f64)> {
+        pairs
+            .iter()
+            .map(|(a, b, rule, _, wall)| {
+                let r_star = if *wall { r } else { 0.5 * r };
+                let ks = rule.tangential.map_or(0.0, |t| t.ks);
+                (*a, *b, f(rule, r_star, ks))
+            })
+            .collect()
+    };
+    // α = k_r/(r²·k_s); H(α_a, α_b) = 2·series, so the series values are halved.
+    let alpha_targets = roll(&|rule, r_star, ks| match rule.rolling {
+        None => 0.0,
+        Some(ro) => ro.kr.map_or(r_star * r_star / (r * r), |kr| kr / (r * r * ks)),
+    });
+    let alpha_kr: Vec<f64> = series_values(nm, &alpha_targets, "alphaKr", names)
+        .map_err(|e| unsupported(setup, e))?
+        .into_iter()
+        .map(|x| 0.5 * x)
+        .collect();
+    let eta_targets: Vec<(usize, usize, f64)> = roll(&|rule, r_star, _| {
+        rule.rolling.map_or(f64::INFINITY, |ro| ro.mu_r * r_star / r)
+    })
+    .into_iter()
+    .filter(|p| p.2.is_finite())
+    .collect();
+    let eta_roll =
+        min_values(nm, &eta_targets, "etaRoll", names).map_err(|e| unsupported(setup, e))?;
+    Ok(CohFrictValues {
+        young,
+        poisson,
+        alpha_kr,
+        eta_roll,
+    })
+}
+
 /// Parameters of one material in the generated script.
 struct MaterialValues {
     kn: f64,
@@ -321,14 +441,27 @@ pub fn generate(setup: &Setup) -> Result<Generated> {
     let names: Vec<String> = setup.materials.iter().map(|m| m.name.clone()).collect();
     let pairs = touching_pairs(setup);
     let mut declared = Vec::new();
+    // A rolling spring exists in YADE only in CohFrictMat's law (ENGINES.md §4), so a scene
+    // with rolling resistance anywhere maps every material onto CohFrictMat.
+    let rolling = pairs.iter().any(|p| p.2.rolling.is_some());
     for (a, b, r, m_eff, _) in &pairs {
         let pair = format!("`{}`–`{}`", names[*a], names[*b]);
-        if r.rolling.is_some() {
+        if rolling && r.damping != Damping::None {
             return Err(unsupported(
                 setup,
                 format!(
-                    "rule {pair} has rolling resistance; its YADE mapping (CohFrictMat, \
-                     ENGINES.md §4) is not implemented yet"
+                    "the scene has rolling resistance, which YADE has only in CohFrictMat's \
+                     law, and rule {pair} has a normal dashpot, which that law has not \
+                     (ENGINES.md §5)"
+                ),
+            ));
+        }
+        if rolling && r.tangential.is_some_and(|t| t.cs > 0.0) {
+            return Err(unsupported(
+                setup,
+                format!(
+                    "the scene has rolling resistance (CohFrictMat in YADE) and rule {pair} a \
+                     tangential dashpot, which CohFrictMat's law has not"
                 ),
             ));
         }
@@ -407,42 +540,36 @@ pub fn generate(setup: &Setup) -> Result<Generated> {
         &names,
     )
     .map_err(|e| unsupported(setup, e))?;
-    // ViscEl takes the smaller friction angle of the two materials.
-    let mut phi = vec![f64::INFINITY; nm];
-    for (a, b, r, _, _) in &pairs {
-        let p = r.tangential.map_or(0.0, |t| t.mu.atan());
-        phi[*a] = phi[*a].min(p);
-        phi[*b] = phi[*b].min(p);
-    }
-    for (a, b, r, _, _) in &pairs {
-        let p = r.tangential.map_or(0.0, |t| t.mu.atan());
-        if phi[*a].min(phi[*b]) != p {
-            return Err(unsupported(
-                setup,
-                format!(
-                    "YADE uses the smaller friction angle of two materials; no per-material \
-                     angles give μ = {} between `{}` and `{}`",
-                    p.tan(),
-                    names[*a],
-                    names[*b]
-                ),
-            ));
-        }
-    }
+    // Both Ip2s take the smaller friction angle of the two materials.
+    let phi = min_values(
+        nm,
+        &list(&|r, _| r.tangential.map_or(0.0, |t| exact_angle(t.mu))),
+        "friction angle",
+        &names,
+    )
+    .map_err(|e| unsupported(setup, e))?;
+    let cohfrict = if rolling {
+        Some(cohfrict_values(setup, &pairs, &kn, &ks, &names)?)
+    } else {
+        None
+    };
     let mats: Vec<MaterialValues> = (0..nm)
         .map(|i| MaterialValues {
             kn: kn[i],
             cn: cn[i],
             ks: ks[i],
             cs: cs[i],
-            friction_angle: if phi[i].is_finite() { phi[i] } else { 0.0 },
+            friction_angle: phi[i],
         })
         .collect();
     let has_damping = pairs.iter().any(|p| p.2.damping != Damping::None);
     let has_tangential = pairs.iter().any(|p| p.2.tangential.is_some());
 
-    // Initial half-step velocities from the core's forces at t = 0 (the same law).
-    let w0 = crate::dem::World::new(setup)?;
+    // Initial half-step velocities from the core's forces at t = 0 (the same law, under YADE's
+    // conventions: the first evaluation stores its increments).
+    let mut as_yade = setup.clone();
+    as_yade.conventions = conventions(setup.conventions);
+    let w0 = crate::dem::World::new(&as_yade)?;
     let dt = setup.dt;
     if w0.contact_count() > 0 && (has_damping || has_tangential) {
         declared.push(
@@ -568,21 +695,34 @@ pub fn generate(setup: &Setup) -> Result<Generated> {
     );
     line(&mut s, "#");
     line(&mut s, "# What maps to what:");
-    line(&mut s, "#   contact law      ViscElMat + Ip2_ViscElMat_ViscElMat_ViscElPhys + Law2_ScGeom_ViscElPhys_Basic:");
-    line(&mut s, "#                    f_n = k_n·δ + c_n·δ̇ clamped at f_n ≥ 0, incremental tangential spring with");
-    line(
-        &mut s,
-        "#                    Coulomb cap tan(frictionAngle)·f_n",
-    );
-    line(&mut s, "#   materials        YADE combines per-material kn, cn, ks, cs in series (1/k = 1/k_a + 1/k_b):");
-    line(
-        &mut s,
-        "#                    each material below carries the value that makes every pair's",
-    );
-    line(
-        &mut s,
-        "#                    combination equal to the scene's rule (2·k for a like pair)",
-    );
+    if rolling {
+        for t in [
+            "#   contact law      CohFrictMat + Ip2_CohFrictMat_CohFrictMat_CohFrictPhys (no cohesion) +",
+            "#                    Law2_ScGeom6D_CohFrictPhys_CohesionMoment(always_use_moment_law=True,",
+            "#                    useIncrementalForm=True), Ig2_*_ScGeom6D: f_n = k_n·δ (no dashpot),",
+            "#                    incremental tangential spring with cap tan(frictionAngle)·f_n, rolling",
+            "#                    spring k_r = D_a·D_b·k_s·alphaKr capped at etaRoll·D·f_n, no twist",
+            "#                    (alphaKtw = 0); avoidGranularRatcheting=False puts the contact point",
+            "#                    at the overlap's midpoint, as the core does",
+            "#   materials        young, poisson and alphaKr combine as harmonic means over the ScGeom6D",
+            "#                    radii D (the sphere radius on a Box), etaRoll·D and frictionAngle as the",
+            "#                    minimum: each material below carries the value that makes every pair's",
+            "#                    combination equal to the scene's rule",
+        ] {
+            line(&mut s, t);
+        }
+    } else {
+        for t in [
+            "#   contact law      ViscElMat + Ip2_ViscElMat_ViscElMat_ViscElPhys + Law2_ScGeom_ViscElPhys_Basic:",
+            "#                    f_n = k_n·δ + c_n·δ̇ clamped at f_n ≥ 0, incremental tangential spring with",
+            "#                    Coulomb cap tan(frictionAngle)·f_n",
+            "#   materials        YADE combines per-material kn, cn, ks, cs in series (1/k = 1/k_a + 1/k_b):",
+            "#                    each material below carries the value that makes every pair's",
+            "#                    combination equal to the scene's rule (2·k for a like pair)",
+        ] {
+            line(&mut s, t);
+        }
+    }
     line(
         &mut s,
         &format!(
@@ -665,20 +805,34 @@ pub fn generate(setup: &Setup) -> Result<Generated> {
             ),
         );
     }
+    line(
+        &mut s,
+        &format!(
+            "MATERIAL_KIND = '{}'",
+            if rolling { "cohfrict" } else { "viscel" }
+        ),
+    );
     line(&mut s, "MATERIALS = {");
     for (i, m) in mats.iter().enumerate() {
-        line(
-            &mut s,
-            &format!(
-                "    '{}': dict(kn={}, cn={}, ks={}, cs={}, frictionAngle={}),",
-                names[i],
+        let values = match &cohfrict {
+            None => format!(
+                "kn={}, cn={}, ks={}, cs={}, frictionAngle={}",
                 r(m.kn),
                 r(m.cn),
                 r(m.ks),
                 r(m.cs),
                 r(m.friction_angle)
             ),
-        );
+            Some(c) => format!(
+                "young={}, poisson={}, frictionAngle={}, alphaKr={}, etaRoll={}",
+                r(c.young[i]),
+                r(c.poisson[i]),
+                r(m.friction_angle),
+                r(c.alpha_kr[i]),
+                r(c.eta_roll[i])
+            ),
+        };
+        line(&mut s, &format!("    '{}': dict({values}),", names[i]));
     }
     line(&mut s, "}");
     line(&mut s, &format!("PLANE_KIND = '{plane_kind}'"));

@@ -27,6 +27,26 @@ pub const CANONICAL: &[Case] = &[
         file: "cases/drop-damped.toml",
         text: include_str!("../cases/drop-damped.toml"),
     },
+    Case {
+        name: "oblique-slide",
+        file: "cases/oblique-slide.toml",
+        text: include_str!("../cases/oblique-slide.toml"),
+    },
+    Case {
+        name: "oblique-stick",
+        file: "cases/oblique-stick.toml",
+        text: include_str!("../cases/oblique-stick.toml"),
+    },
+    Case {
+        name: "oblique-sweep",
+        file: "cases/oblique-sweep.toml",
+        text: include_str!("../cases/oblique-sweep.toml"),
+    },
+    Case {
+        name: "rolling-plane",
+        file: "cases/rolling-plane.toml",
+        text: include_str!("../cases/rolling-plane.toml"),
+    },
 ];
 
 pub fn find(name: &str) -> Option<&'static Case> {

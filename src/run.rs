@@ -140,6 +140,9 @@ fn field_value(w: &World, body: usize, f: Field) -> f64 {
         Wx => w.omega[body].x,
         Wy => w.omega[body].y,
         Wz => w.omega[body].z,
+        Fx => w.force[body].x,
+        Fy => w.force[body].y,
+        Fz => w.force[body].z,
     }
 }
 

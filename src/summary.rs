@@ -101,8 +101,116 @@ pub fn summarize(trace: &Trace, spec: Option<&ResolvedSummary>, dt: f64) -> Metr
             plane,
             radius,
         }) => drop_metrics(trace, body, plane, *radius, dt, &mut m),
+        Some(ResolvedSummary::Impact { a, b }) => impact_metrics(trace, a, b, &mut m),
+        Some(ResolvedSummary::Rolling { body, .. }) => rolling_metrics(trace, body, &mut m),
+        Some(ResolvedSummary::Sweep { mu, .. }) => sweep_metrics(trace, mu, &mut m),
     }
     m
+}
+
+/// Normal and tangential impulse on `b`, each sample's contact force split along that sample's
+/// line of centres (the frame turns during an oblique contact, so fixed axes would not do).
+fn impact_metrics(trace: &Trace, a: &str, b: &str, m: &mut Metrics) {
+    let col = |body: &str, f: &str| trace.get(&format!("{body}.{f}"));
+    let (Some(ax), Some(ay), Some(az), Some(bx), Some(by), Some(bz), Some(fx), Some(fy), Some(fz)) = (
+        col(a, "x"),
+        col(a, "y"),
+        col(a, "z"),
+        col(b, "x"),
+        col(b, "y"),
+        col(b, "z"),
+        col(b, "fx"),
+        col(b, "fy"),
+        col(b, "fz"),
+    ) else {
+        return;
+    };
+    let t = trace.time();
+    let dt = if t.len() > 1 { t[1] - t[0] } else { 0.0 };
+    let (mut jn, mut jt) = (0.0, 0.0);
+    for k in 0..t.len() {
+        let d = [bx[k] - ax[k], by[k] - ay[k], bz[k] - az[k]];
+        let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+        let n = [d[0] / len, d[1] / len, d[2] / len];
+        let f = [fx[k], fy[k], fz[k]];
+        let fn_ = f[0] * n[0] + f[1] * n[1] + f[2] * n[2];
+        let ft = [f[0] - fn_ * n[0], f[1] - fn_ * n[1], f[2] - fn_ * n[2]];
+        jn += fn_ * dt;
+        jt += (ft[0] * ft[0] + ft[1] * ft[1] + ft[2] * ft[2]).sqrt() * dt;
+    }
+    m.insert("normal_impulse".into(), Some(jn));
+    m.insert("tangential_impulse".into(), Some(jt));
+    m.insert("impulse_ratio".into(), (jn > 0.0).then_some(jt / jn));
+}
+
+/// The rolling body's stopping time (first vx ≤ 0, interpolated), the straight line fitted to
+/// vx over the middle 80 % of the roll (the constant-torque deceleration and its own zero), and
+/// the largest departure from that line: the spring–slider oscillation riding on top.
+fn rolling_metrics(trace: &Trace, body: &str, m: &mut Metrics) {
+    let Some(vx) = trace.get(&format!("{body}.vx")) else {
+        return;
+    };
+    let t = trace.time();
+    let stop = (1..t.len())
+        .find(|&k| vx[k] <= 0.0)
+        .map(|k| t[k - 1] + vx[k - 1] / (vx[k - 1] - vx[k]) * (t[k] - t[k - 1]));
+    m.insert("stop_time".into(), stop);
+    let Some(ts) = stop else { return };
+    let window: Vec<usize> = (0..t.len())
+        .filter(|&k| t[k] >= 0.1 * ts && t[k] <= 0.9 * ts)
+        .collect();
+    if window.len() < 3 {
+        return;
+    }
+    let n = window.len() as f64;
+    let (st, sv) = window
+        .iter()
+        .fold((0.0, 0.0), |(a, b), &k| (a + t[k], b + vx[k]));
+    let (tm, vm) = (st / n, sv / n);
+    let (mut stt, mut stv) = (0.0, 0.0);
+    for &k in &window {
+        stt += (t[k] - tm) * (t[k] - tm);
+        stv += (t[k] - tm) * (vx[k] - vm);
+    }
+    let slope = stv / stt;
+    let v0 = vm - slope * tm;
+    let amp = window
+        .iter()
+        .map(|&k| (vx[k] - (v0 + slope * t[k])).abs())
+        .fold(0.0, f64::max);
+    m.insert("deceleration".into(), Some(slope));
+    m.insert("stop_time_trend".into(), Some(-v0 / slope));
+    m.insert("oscillation_amplitude".into(), Some(amp));
+}
+
+/// Rebound of each swept sphere against the rigid-body impulse formula. In gross sliding
+/// throughout the contact J_t = μ·J_n, so v_t' = v_t − μ·(1 + e)·v_n with e the sphere's own
+/// normal restitution; the contact point keeps sliding to the end when
+/// v_t > (7/2)·μ·(1 + e)·v_n (solid sphere, no initial spin), required here with a 10 % margin.
+fn sweep_metrics(trace: &Trace, mu: &[(String, f64)], m: &mut Metrics) {
+    let mut worst: Option<f64> = None;
+    let mut sliding = 0.0;
+    for (body, mu) in mu {
+        let (Some(vx), Some(vz)) = (
+            trace.get(&format!("{body}.vx")),
+            trace.get(&format!("{body}.vz")),
+        ) else {
+            continue;
+        };
+        let (vt, vn) = (vx[0], -vz[0]);
+        let (vt1, vn1) = (*vx.last().unwrap_or(&vt), *vz.last().unwrap_or(&0.0));
+        if vn <= 0.0 {
+            continue;
+        }
+        let e = vn1 / vn;
+        if vt > 1.1 * 3.5 * mu * (1.0 + e) * vn {
+            sliding += 1.0;
+            let err = (vt1 - (vt - mu * (1.0 + e) * vn)).abs();
+            worst = Some(worst.map_or(err, |w: f64| w.max(err)));
+        }
+    }
+    m.insert("sliding_count".into(), Some(sliding));
+    m.insert("sliding_rule_max_err".into(), worst);
 }
 
 fn drop_metrics(trace: &Trace, body: &str, plane: &str, r: f64, dt: f64, m: &mut Metrics) {

@@ -96,3 +96,85 @@ fn each_history_setting_matches_its_engine_better_than_the_other() {
         assert!(yr < 1e-8 && lp < 1e-8, "yade {yr:e}, liggghts {lp:e}");
     }
 }
+
+/// rolling-plane cut to its first 60 steps (the rolling moment caps at step 46), every step
+/// traced: the reduced scene that pinned LIGGGHTS' wall spin factor and both engines' step-0
+/// rolling history.
+fn rolling_start(edit: impl Fn(&mut scene::Conventions)) -> scene::Setup {
+    let p = Path::new("cases/rolling-plane.toml");
+    let mut f = scene::parse_file(&std::fs::read_to_string(p).unwrap(), p).unwrap();
+    f.time.duration = 6e-4;
+    f.output.every = 1;
+    f.tolerances.clear();
+    edit(&mut f.conventions);
+    scene::validate(f, p).unwrap()
+}
+
+fn largest_rel(a: &Trace, b: &Trace) -> f64 {
+    let mut worst: f64 = 0.0;
+    for name in ["ball.vx", "ball.wy", "ball.x"] {
+        let (x, y) = (a.get(name).unwrap(), b.get(name).unwrap());
+        let scale = y.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        for (p, q) in x.iter().zip(y) {
+            worst = worst.max((p - q).abs() / scale);
+        }
+    }
+    worst
+}
+
+/// LIGGGHTS feeds a wall contact's rolling spring ω·(R − δ/2)/(R − δ) and applies its set-up
+/// rolling increment without keeping it: the core matches to round-off with both, and loses
+/// the match when either is switched to the other engine's choice.
+#[test]
+fn liggghts_rolling_needs_its_wall_spin_factor_and_setup_increment() {
+    use scene::{HistoryAtStep0, WallRollingSpin};
+    let Some(lig) = trace(&rolling_start(|_| {}), Engine::Liggghts) else {
+        return;
+    };
+    let core = |edit: &dyn Fn(&mut scene::Conventions)| {
+        let mut s = rolling_start(|c| edit(c));
+        s.conventions = crossdem::adapters::conventions_of(Engine::Liggghts, s.conventions)
+            .map(|mut c| {
+                edit(&mut c);
+                c
+            })
+            .unwrap();
+        trace(&s, Engine::Crossdem).unwrap()
+    };
+    let same = largest_rel(&core(&|_| {}), &lig);
+    let plain_spin = largest_rel(
+        &core(&|c| c.wall_rolling_spin = WallRollingSpin::Omega),
+        &lig,
+    );
+    let stored = largest_rel(&core(&|c| c.history_at_step0 = HistoryAtStep0::Store), &lig);
+    eprintln!(
+        "LIGGGHTS rolling start: as LIGGGHTS {same:.2e}, plain ω {plain_spin:.2e}, step-0 \
+         history stored {stored:.2e}"
+    );
+    assert!(same < 1e-13, "{same:e}");
+    assert!(plain_spin > 1e3 * same.max(1e-16), "{plain_spin:e}");
+    assert!(stored > 1e3 * same.max(1e-16), "{stored:e}");
+}
+
+/// YADE stores the first rolling increment (CohFrictMat's incremental moment law): the core
+/// matches with `history_at_step0 = store` and not without.
+#[test]
+fn yade_rolling_stores_its_first_increment() {
+    use scene::HistoryAtStep0;
+    let base = rolling_start(|_| {});
+    let Some(yade) = trace(&base, Engine::Yade) else {
+        return;
+    };
+    let mut as_yade = base.clone();
+    as_yade.conventions =
+        crossdem::adapters::conventions_of(Engine::Yade, base.conventions).unwrap();
+    let mut skip = as_yade.clone();
+    skip.conventions.history_at_step0 = HistoryAtStep0::Skip;
+    let same = largest_rel(&trace(&as_yade, Engine::Crossdem).unwrap(), &yade);
+    let skipped = largest_rel(&trace(&skip, Engine::Crossdem).unwrap(), &yade);
+    eprintln!("YADE rolling start: as YADE {same:.2e}, step-0 history skipped {skipped:.2e}");
+    // YADE's first increment uses ω(−dt/2), the core's ω(0): 1.5e-11 of x's 6e-4 m range, and
+    // six orders of magnitude below what the other step-0 setting gives.
+    assert!(same < 1e-9, "{same:e}");
+    assert!(skipped > 1e3 * same, "{skipped:e}");
+}

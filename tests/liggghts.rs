@@ -324,11 +324,17 @@ fn the_deck_says_limit_force_on_unless_the_scene_disables_the_clamp() {
             .join("\n")
     };
     for c in cases::CANONICAL {
-        let g = liggghts::generate(&cases::load(c.name).unwrap()).unwrap();
+        let setup = cases::load(c.name).unwrap();
+        let g = liggghts::generate(&setup).unwrap();
         assert!(!g.main().contains("limitForce off"), "{}", c.name);
         let deck = &commands(g.main());
-        // The pair style and the one wall fix.
-        assert_eq!(deck.matches("limitForce on").count(), 2, "{}", c.name);
+        // The pair style and one wall fix per plane.
+        assert_eq!(
+            deck.matches("limitForce on").count(),
+            1 + setup.planes.len(),
+            "{}",
+            c.name
+        );
         assert!(!deck.contains("limitForce off"), "{}", c.name);
         assert!(deck.contains("absolute_damping on"), "{}", c.name);
         assert!(deck.contains("tangential_damping off"), "{}", c.name);

@@ -313,7 +313,7 @@ impl Default for OutputSpec {
 #[serde(deny_unknown_fields)]
 pub struct TrackSpec {
     pub body: String,
-    /// Any of x, y, z, vx, vy, vz, wx, wy, wz; default x, y, z, vx, vy, vz.
+    /// Any of x, y, z, vx, vy, vz, wx, wy, wz, fx, fy, fz (contact force); default x, y, z, vx, vy, vz.
     #[serde(default = "default_fields")]
     pub fields: Vec<Field>,
 }
@@ -335,6 +335,10 @@ pub enum Field {
     Wx,
     Wy,
     Wz,
+    /// Contact force on the body (gravity not included).
+    Fx,
+    Fy,
+    Fz,
 }
 
 impl Field {
@@ -350,6 +354,9 @@ impl Field {
             Wx => "wx",
             Wy => "wy",
             Wz => "wz",
+            Fx => "fx",
+            Fy => "fy",
+            Fz => "fz",
         }
     }
     pub fn unit(self) -> &'static str {
@@ -358,6 +365,7 @@ impl Field {
             X | Y | Z => "m",
             Vx | Vy | Vz => "m/s",
             Wx | Wy | Wz => "rad/s",
+            Fx | Fy | Fz => "N",
         }
     }
 }
@@ -387,4 +395,14 @@ pub enum SummarySpec {
     Drop { body: String, plane: String },
     /// A column of spheres: energy conservation and the top ball's range.
     Stack { body: String },
+    /// Two spheres colliding: normal and tangential impulse on `b`, integrated in the turning
+    /// contact frame (needs output every step, a's and b's positions and b's contact force).
+    Impact { a: String, b: String },
+    /// A sphere rolling on a plane against rolling resistance: its stopping time, the fitted
+    /// deceleration and the oscillation riding on it (needs the body's vx).
+    Rolling { body: String, plane: String },
+    /// Spheres hitting a plane z = const at a range of incidence angles: the rebound tangential
+    /// velocity against the rigid-body impulse formula in gross sliding (needs every tracked
+    /// body's vx and vz).
+    Sweep { plane: String },
 }

@@ -81,6 +81,19 @@ pub enum ResolvedSummary {
     Stack {
         body: String,
     },
+    Impact {
+        a: String,
+        b: String,
+    },
+    Rolling {
+        body: String,
+        plane: String,
+    },
+    Sweep {
+        plane: String,
+        /// Friction coefficient of each tracked body on the plane, in track order.
+        mu: Vec<(String, f64)>,
+    },
 }
 
 /// A validated scene.
@@ -129,6 +142,42 @@ impl Setup {
         self.spheres
             .iter()
             .position(|s| s.name.as_deref() == Some(name))
+    }
+}
+
+/// The summary needs `body` tracked with `fields`.
+fn need_fields(
+    c: &Checker,
+    names: &std::collections::HashMap<String, usize>,
+    track: &[Track],
+    body: &str,
+    fields: &[Field],
+    at: &str,
+) -> Result<(), SceneError> {
+    let b = names
+        .get(body)
+        .copied()
+        .ok_or_else(|| c.err(at, format!("no sphere is named `{body}`")))?;
+    let have: Vec<Field> = track
+        .iter()
+        .filter(|t| t.body == b)
+        .flat_map(|t| t.fields.iter().copied())
+        .collect();
+    let missing: Vec<&str> = fields
+        .iter()
+        .filter(|f| !have.contains(f))
+        .map(|f| f.name())
+        .collect();
+    if missing.is_empty() {
+        Ok(())
+    } else {
+        Err(c.err(
+            at,
+            format!(
+                "this summary needs `{body}` tracked with field(s) {} in output.track",
+                missing.join(", ")
+            ),
+        ))
     }
 }
 
@@ -722,6 +771,86 @@ pub(super) fn validate(f: SceneFile, path: &Path) -> Result<Setup, SceneError> {
                 ));
             }
             Some(ResolvedSummary::Stack { body: body.clone() })
+        }
+        Some(SummarySpec::Impact { a, b }) => {
+            if f.output.every != 1 {
+                return Err(c.err(
+                    "output.every",
+                    "an impact summary integrates the contact force of every step: set 1",
+                ));
+            }
+            need_fields(
+                &c,
+                &names,
+                &track,
+                a,
+                &[Field::X, Field::Y, Field::Z],
+                "summary.a",
+            )?;
+            need_fields(
+                &c,
+                &names,
+                &track,
+                b,
+                &[
+                    Field::X,
+                    Field::Y,
+                    Field::Z,
+                    Field::Fx,
+                    Field::Fy,
+                    Field::Fz,
+                ],
+                "summary.b",
+            )?;
+            Some(ResolvedSummary::Impact {
+                a: a.clone(),
+                b: b.clone(),
+            })
+        }
+        Some(SummarySpec::Rolling { body, plane }) => {
+            need_fields(&c, &names, &track, body, &[Field::Vx], "summary.body")?;
+            if !planes.iter().any(|p| &p.name == plane) {
+                return Err(c.err("summary.plane", format!("no plane is named `{plane}`")));
+            }
+            Some(ResolvedSummary::Rolling {
+                body: body.clone(),
+                plane: plane.clone(),
+            })
+        }
+        Some(SummarySpec::Sweep { plane }) => {
+            let Some(p) = planes.iter().find(|p| &p.name == plane) else {
+                return Err(c.err("summary.plane", format!("no plane is named `{plane}`")));
+            };
+            if p.normal != Vector3::z() {
+                return Err(c.err(
+                    "summary.plane",
+                    "a sweep summary needs a plane with normal [0, 0, 1]",
+                ));
+            }
+            let mut mu = Vec::new();
+            for t in &track {
+                need_fields(
+                    &c,
+                    &names,
+                    &track,
+                    &t.name,
+                    &[Field::Vx, Field::Vz],
+                    "summary",
+                )?;
+                let m = spheres[t.body].material;
+                let rule = rule_index[m][p.material].map(|i| &rules[i]);
+                let Some(tg) = rule.and_then(|r| r.tangential) else {
+                    return Err(c.err(
+                        "summary.plane",
+                        format!("`{}` has no tangential slot on `{plane}`", t.name),
+                    ));
+                };
+                mu.push((t.name.clone(), tg.mu));
+            }
+            Some(ResolvedSummary::Sweep {
+                plane: plane.clone(),
+                mu,
+            })
         }
     };
 

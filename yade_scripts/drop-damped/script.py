@@ -54,6 +54,7 @@ GRAVITY = Vector3(real('0.0'), real('0.0'), real('-9.81'))
 PACKING = 'packing.csv'  # material, radius, mass, position, v(−dt/2), ω(−dt/2)
 # Per-material values (series halves of the rules):
 #   ball–wall (sphere–plane): k_n = 10000000.0 N/m, c_n = 2ζ√(m*k_n) = 11667.71964248189 N·s/m (ζ = 0.05, m* = 1361.3568165555769 kg), no tangential spring
+MATERIAL_KIND = 'viscel'
 MATERIALS = {
     'ball': dict(kn=real('20000000.0'), cn=real('23335.43928496378'), ks=real('0.0'), cs=real('0.0'), frictionAngle=real('0.0')),
     'wall': dict(kn=real('20000000.0'), cn=real('23335.43928496378'), ks=real('0.0'), cs=real('0.0'), frictionAngle=real('0.0')),
@@ -95,9 +96,17 @@ COLUMNS = [
 
 material_ids = {}
 for name, p in MATERIALS.items():
-    material_ids[name] = O.materials.append(ViscElMat(
-        kn=p['kn'], cn=p['cn'], ks=p['ks'], cs=p['cs'], frictionAngle=p['frictionAngle'],
-        density=real('1'), label=name))
+    if MATERIAL_KIND == 'viscel':
+        mat = ViscElMat(kn=p['kn'], cn=p['cn'], ks=p['ks'], cs=p['cs'],
+                        frictionAngle=p['frictionAngle'], density=real('1'), label=name)
+    else:
+        # No cohesion ever (isCohesive=False and Ip2's setCohesion* defaults False); rolling
+        # moments on (both materials need momentRotationLaw); no twist (alphaKtw = 0 -> ktw = 0).
+        mat = CohFrictMat(young=p['young'], poisson=p['poisson'], frictionAngle=p['frictionAngle'],
+                          isCohesive=False, momentRotationLaw=True, alphaKr=p['alphaKr'],
+                          alphaKtw=real('0'), etaRoll=p['etaRoll'], etaTwist=real('-1'),
+                          density=real('1'), label=name)
+    material_ids[name] = O.materials.append(mat)
 
 # Spheres from the packing crossdem wrote; mass and inertia explicit (the density above is a
 # placeholder), velocities at t = -dt/2 for YADE's leapfrog.
@@ -128,13 +137,24 @@ for name, mat, axis, sense, position in PLANES:
     planes.append(O.bodies.append(b))
 plane_index = dict((pid, k) for k, pid in enumerate(planes))
 
+if MATERIAL_KIND == 'viscel':
+    loop = InteractionLoop(
+        [Ig2_Sphere_Sphere_ScGeom(), Ig2_Wall_Sphere_ScGeom(), Ig2_Box_Sphere_ScGeom()],
+        [Ip2_ViscElMat_ViscElMat_ViscElPhys()],
+        [Law2_ScGeom_ViscElPhys_Basic()])
+else:
+    # Both defaults of the moment law are off: without always_use_moment_law a non-cohesive
+    # contact carries no moment, without useIncrementalForm the moment is the total-rotation
+    # form. avoidGranularRatcheting=False: contact point at the overlap's midpoint.
+    loop = InteractionLoop(
+        [Ig2_Sphere_Sphere_ScGeom6D(avoidGranularRatcheting=False), Ig2_Box_Sphere_ScGeom6D()],
+        [Ip2_CohFrictMat_CohFrictMat_CohFrictPhys()],
+        [Law2_ScGeom6D_CohFrictPhys_CohesionMoment(always_use_moment_law=True,
+                                                    useIncrementalForm=True)])
 O.engines = [
     ForceResetter(),
     InsertionSortCollider([Bo1_Sphere_Aabb(), Bo1_Wall_Aabb(), Bo1_Box_Aabb()]),
-    InteractionLoop(
-        [Ig2_Sphere_Sphere_ScGeom(), Ig2_Wall_Sphere_ScGeom(), Ig2_Box_Sphere_ScGeom()],
-        [Ip2_ViscElMat_ViscElMat_ViscElPhys()],
-        [Law2_ScGeom_ViscElPhys_Basic()]),
+    loop,
     PyRunner(command='record()', iterPeriod=1, initRun=True),
     NewtonIntegrator(damping=0.0, gravity=GRAVITY),  # damping=0: YADE's default is 0.2
 ]
@@ -212,6 +232,8 @@ def record():
                 row.append(s.pos['xyz'.index(f)])
             elif f in ('vx', 'vy', 'vz'):
                 row.append(vel[bid]['xyz'.index(f[1])])
+            elif f in ('fx', 'fy', 'fz'):
+                row.append(O.forces.f(bid, sync=True)['xyz'.index(f[1])])
             else:
                 row.append(ang[bid]['xyz'.index(f[1])])
     row.extend(plane_force)

@@ -646,6 +646,9 @@ fn field_var(f: Field) -> &'static str {
         Field::Wx => "omegax",
         Field::Wy => "omegay",
         Field::Wz => "omegaz",
+        Field::Fx => "fx",
+        Field::Fy => "fy",
+        Field::Fz => "fz",
     }
 }
 
@@ -1011,10 +1014,23 @@ pub fn render(setup: &Setup, plan: &Plan) -> Generated {
                 .iter()
                 .position(|c| c.0 == format!("{}.{}", t.name, f.name()))
                 .expect("tracked fields are columns");
+            let id = t.body + 1;
+            // LIGGGHTS' per-atom force includes fix gravity's m·g; the column is the contact
+            // force alone.
+            let k = match f {
+                Field::Fx => 0,
+                Field::Fy => 1,
+                Field::Fz => 2,
+                _ => 3,
+            };
+            let minus_weight = if k < 3 && setup.gravity[k] != 0.0 {
+                format!("-mass[{id}]*({})", num(setup.gravity[k]))
+            } else {
+                String::new()
+            };
             line!(
-                "variable        t{col} equal {}[{}]   # {}",
+                "variable        t{col} equal {}[{id}]{minus_weight}   # {}",
                 field_var(*f),
-                t.body + 1,
                 plan.columns[col].0
             );
         }

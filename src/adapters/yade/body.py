@@ -138,6 +138,8 @@ def record():
                 row.append(s.pos['xyz'.index(f)])
             elif f in ('vx', 'vy', 'vz'):
                 row.append(vel[bid]['xyz'.index(f[1])])
+            elif f in ('fx', 'fy', 'fz'):
+                row.append(O.forces.f(bid, sync=True)['xyz'.index(f[1])])
             else:
                 row.append(ang[bid]['xyz'.index(f[1])])
     row.extend(plane_force)

@@ -255,8 +255,7 @@ fn min_values(
             ));
         }
     }
-    Ok(v
-        .into_iter()
+    Ok(v.into_iter()
         .map(|x| if x.is_finite() { x } else { 0.0 })
         .collect())
 }
@@ -289,6 +288,7 @@ struct CohFrictValues {
 /// ν from the k_s ones, α from k_r/(r²·k_s) and η = μ_r·R*/r.
 fn cohfrict_values(
     setup: &Setup,
+    declared: &mut Vec<String>,
     pairs: &[(usize, usize, ContactRule, Option<f64>, bool)],
     kn: &[f64],
     ks: &[f64],
@@ -303,8 +303,7 @@ fn cohfrict_values(
              of every pair (they depend on the pair's radii); ENGINES.md §5",
         ));
     }
-    if !setup.planes.is_empty() && setup.conventions.wall_torque_arm == WallTorqueArm::RMinusDelta
-    {
+    if !setup.planes.is_empty() && setup.conventions.wall_torque_arm == WallTorqueArm::RMinusDelta {
         return Err(unsupported(
             setup,
             "rolling resistance needs Box planes in YADE (this build has no \
@@ -327,18 +326,60 @@ fn cohfrict_values(
             })
             .collect()
     };
+    // LIGGGHTS' wall spin factor (R − δ/2)/(R − δ): YADE's rolling spring sees ω, so a stiffer
+    // alphaKr stands in for it, exact while the overlap stays at its static value δs.
+    let mut wall_factor = 1.0;
+    let wall_rolling = pairs.iter().any(|p| p.4 && p.2.rolling.is_some());
+    if wall_rolling && setup.conventions.wall_rolling_spin == WallRollingSpin::OmegaArmRatio {
+        let m = setup.spheres[0].mass;
+        let g = setup
+            .planes
+            .iter()
+            .map(|p| -setup.gravity.dot(&p.normal))
+            .fold(f64::NAN, f64::max);
+        let kn_wall = pairs.iter().find(|p| p.4).map_or(0.0, |p| p.2.kn);
+        if g.is_nan()
+            || g <= 0.0
+            || setup.spheres.iter().any(|s| s.mass != m)
+            || setup.planes.len() != 1
+        {
+            return Err(unsupported(
+                setup,
+                "the scene feeds a plane's rolling spring ω·(R − δ/2)/(R − δ) (LIGGGHTS' wall \
+                 spin); YADE's sees ω, and a constant alphaKr can stand in for the factor only \
+                 at the static overlap of equal spheres on one plane under gravity",
+            ));
+        }
+        let ds = m * g / kn_wall;
+        wall_factor = (r - 0.5 * ds) / (r - ds);
+        declared.push(format!(
+            "the scene feeds a plane's rolling spring ω·(R − δ/2)/(R − δ) (LIGGGHTS' wall spin); \
+             YADE's sees ω, so its sphere–plane alphaKr is (R − δs/2)/(R − δs) = {} at the \
+             static overlap δs = m·g/k_n = {} m: exact while δ = δs, off by (δ − δs)/(2R) \
+             relative in k_r otherwise",
+            num(wall_factor),
+            num(ds)
+        ));
+    }
     // α = k_r/(r²·k_s); H(α_a, α_b) = 2·series, so the series values are halved.
-    let alpha_targets = roll(&|rule, r_star, ks| match rule.rolling {
+    let alpha_targets: Vec<(usize, usize, f64)> = roll(&|rule, r_star, ks| match rule.rolling {
         None => 0.0,
-        Some(ro) => ro.kr.map_or(r_star * r_star / (r * r), |kr| kr / (r * r * ks)),
-    });
+        Some(ro) => ro
+            .kr
+            .map_or(r_star * r_star / (r * r), |kr| kr / (r * r * ks)),
+    })
+    .into_iter()
+    .zip(pairs)
+    .map(|((a, b, x), p)| (a, b, if p.4 { x * wall_factor } else { x }))
+    .collect();
     let alpha_kr: Vec<f64> = series_values(nm, &alpha_targets, "alphaKr", names)
         .map_err(|e| unsupported(setup, e))?
         .into_iter()
         .map(|x| 0.5 * x)
         .collect();
     let eta_targets: Vec<(usize, usize, f64)> = roll(&|rule, r_star, _| {
-        rule.rolling.map_or(f64::INFINITY, |ro| ro.mu_r * r_star / r)
+        rule.rolling
+            .map_or(f64::INFINITY, |ro| ro.mu_r * r_star / r)
     })
     .into_iter()
     .filter(|p| p.2.is_finite())
@@ -425,14 +466,16 @@ fn axis_of(n: &nalgebra::Vector3<f64>) -> Option<(usize, i32)> {
 /// YADE's conventions for the generated script: the tangential and rolling histories rotated
 /// with the contact frame (`ScGeom::rotate`, `ScGeom6D`), the wall arm of the plane kind the
 /// scene's `wall_torque_arm` selects (`Box` R − δ/2, `Wall` R − δ), history stored from the
-/// first step, and the plain spin in the rolling spring.
+/// first step, and the scene's wall rolling spin (ω exactly; LIGGGHTS' factor through alphaKr,
+/// exact at the static overlap).
 pub fn conventions(scene: Conventions) -> Conventions {
     Conventions {
         tangential_history: HistoryUpdate::Rotate,
         wall_torque_arm: scene.wall_torque_arm,
         history_at_step0: HistoryAtStep0::Store,
         rolling_history: RollingHistory::AsTangential,
-        wall_rolling_spin: WallRollingSpin::Omega,
+        // Omega exactly; the LIGGGHTS factor through alphaKr (declared, exact at δ = δs).
+        wall_rolling_spin: scene.wall_rolling_spin,
     }
 }
 
@@ -549,7 +592,14 @@ pub fn generate(setup: &Setup) -> Result<Generated> {
     )
     .map_err(|e| unsupported(setup, e))?;
     let cohfrict = if rolling {
-        Some(cohfrict_values(setup, &pairs, &kn, &ks, &names)?)
+        Some(cohfrict_values(
+            setup,
+            &mut declared,
+            &pairs,
+            &kn,
+            &ks,
+            &names,
+        )?)
     } else {
         None
     };

@@ -8,7 +8,9 @@ use super::ENGINE;
 use crate::adapters::{num, Generated};
 use crate::dem::model::{reduced_mass, ContactRule, Damping};
 use crate::error::{Error, Result};
-use crate::scene::{Field, HistoryAtStep0, HistoryUpdate, Setup, WallTorqueArm};
+use crate::scene::{
+    Field, HistoryAtStep0, HistoryUpdate, RollingHistory, Setup, WallRollingSpin, WallTorqueArm,
+};
 use std::fmt::Write as _;
 
 /// The deck, the packing it reads, and the files its run writes.
@@ -404,23 +406,26 @@ pub fn plan(setup: &Setup) -> Result<Plan> {
                 .into(),
         );
     }
-    if has_rolling {
+    if has_rolling && setup.conventions.rolling_history == RollingHistory::AsTangential {
         declared.push(
             "LIGGGHTS' epsd2 rolling model stores the rolling torque and never turns it with the \
-             contact normal, where the core turns the rolling angle as it does the tangential \
-             history; they agree to ~1e-9 relative once contact normals turn (ENGINES.md §5)"
+             contact normal; the scene turns it as the tangential history (conventions.\
+             rolling_history = \"keep\" follows LIGGGHTS); they agree to ~1e-9 relative once \
+             contact normals turn (ENGINES.md §5)"
                 .into(),
         );
     }
-    if wall_rules
-        .iter()
-        .flatten()
-        .any(|(_, r)| r.rolling.is_some())
+    if setup.conventions.wall_rolling_spin == WallRollingSpin::Omega
+        && wall_rules
+            .iter()
+            .flatten()
+            .any(|(_, r)| r.rolling.is_some())
     {
         declared.push(
-            "on a plane LIGGGHTS feeds ω·(R − δ/2)/(R − δ) into the rolling spring, the core ω: \
-             the rolling spring of a sphere–plane contact is loaded δ/(2R) relatively faster \
-             (the cap μ_r·R·f_n is the same)"
+            "on a plane LIGGGHTS feeds ω·(R − δ/2)/(R − δ) into the rolling spring, the scene ω \
+             (conventions.wall_rolling_spin = \"omega-arm-ratio\" follows LIGGGHTS): the \
+             rolling spring of a sphere–plane contact is loaded δ/(2R) relatively faster (the \
+             cap μ_r·R·f_n is the same)"
                 .into(),
         );
     }

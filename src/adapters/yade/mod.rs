@@ -621,10 +621,11 @@ pub fn generate(setup: &Setup) -> Result<Generated> {
     as_yade.conventions = conventions(setup.conventions);
     let w0 = crate::dem::World::new(&as_yade)?;
     let dt = setup.dt;
-    if w0.contact_count() > 0 && (has_damping || has_tangential) {
+    if w0.contact_count() > 0 && (has_damping || has_tangential || rolling) {
         declared.push(
             "contacts exist at t = 0: YADE's first force evaluation sees v(−dt/2), the core's \
-             set-up evaluation v(0), so damped or tangential forces of step 0 differ by O(dt)"
+             set-up evaluation v(0), so damped, tangential or rolling forces of step 0 differ by \
+             O(dt)"
                 .into(),
         );
     }

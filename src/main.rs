@@ -213,25 +213,23 @@ fn run_cli(cli: Cli) -> Result<ExitCode, Error> {
                 progress: !quiet,
                 adapter: external.options()?,
             };
-            let mimic = match as_engine {
-                Some(e) if engine != Engine::Crossdem => {
+            let mut mimic = None;
+            if let Some(e) = as_engine {
+                if engine != Engine::Crossdem {
                     return Err(Error::Usage(format!(
                         "--as {} applies to the core (--engine crossdem), not to {}",
                         e.name(),
                         engine.name()
-                    )))
+                    )));
                 }
-                Some(e) => {
-                    let c = crossdem::adapters::conventions_of(e, setup.conventions)
-                        .ok_or_else(|| Error::Usage("--as: give yade or liggghts".into()))?;
-                    setup.conventions = c;
-                    Some(e)
-                }
-                None => None,
-            };
+                let (s, name) = run::as_engine(&setup, e)
+                    .ok_or_else(|| Error::Usage("--as: give yade or liggghts".into()))?;
+                setup = s;
+                mimic = Some(name);
+            }
             let mut outcome = run::run(&setup, engine, &opts)?;
-            if let Some(e) = mimic {
-                outcome.summary.run.engine = format!("crossdem@{}", e.name());
+            if let Some(name) = mimic {
+                outcome.summary.run.engine = name;
             }
             run::write_outcome(&out, &outcome)?;
             if let Some(d) = &outcome.workdir {

@@ -196,20 +196,27 @@ fn progress_bar(steps: u64, show: bool, label: &str) -> indicatif::ProgressBar {
     }
 }
 
-/// Runs the Rust core on a validated scene.
-/// The core under the conventions of `engine` (see [`crate::adapters::conventions_of`]); its
-/// summary names it `crossdem@ENGINE`.
-pub fn run_core_as(setup: &Setup, engine: Engine, opts: &RunOptions) -> Result<(Trace, Summary)> {
-    let Some(conventions) = crate::adapters::conventions_of(engine, setup.conventions) else {
-        return run_core(setup, opts);
-    };
+/// The scene under the core conventions that reproduce `engine` (see
+/// [`crate::adapters::conventions_of`]), and the name its core run goes by, `crossdem@ENGINE`;
+/// `None` for an engine without conventions (the core itself, the exact solution).
+pub fn as_engine(setup: &Setup, engine: Engine) -> Option<(Setup, String)> {
+    let conventions = crate::adapters::conventions_of(engine, setup.conventions)?;
     let mut s = setup.clone();
     s.conventions = conventions;
+    Some((s, format!("crossdem@{}", engine.name())))
+}
+
+/// The core under the conventions of `engine`, named `crossdem@ENGINE` (see [`as_engine`]).
+pub fn run_core_as(setup: &Setup, engine: Engine, opts: &RunOptions) -> Result<(Trace, Summary)> {
+    let Some((s, name)) = as_engine(setup, engine) else {
+        return run_core(setup, opts);
+    };
     let (trace, mut summary) = run_core(&s, opts)?;
-    summary.run.engine = format!("crossdem@{}", engine.name());
+    summary.run.engine = name;
     Ok((trace, summary))
 }
 
+/// Runs the Rust core on a validated scene.
 pub fn run_core(setup: &Setup, opts: &RunOptions) -> Result<(Trace, Summary)> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(opts.threads.unwrap_or(0))

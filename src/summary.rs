@@ -129,14 +129,12 @@ fn impact_metrics(trace: &Trace, a: &str, b: &str, m: &mut Metrics) {
     let dt = if t.len() > 1 { t[1] - t[0] } else { 0.0 };
     let (mut jn, mut jt) = (0.0, 0.0);
     for k in 0..t.len() {
-        let d = [bx[k] - ax[k], by[k] - ay[k], bz[k] - az[k]];
-        let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
-        let n = [d[0] / len, d[1] / len, d[2] / len];
-        let f = [fx[k], fy[k], fz[k]];
-        let fn_ = f[0] * n[0] + f[1] * n[1] + f[2] * n[2];
-        let ft = [f[0] - fn_ * n[0], f[1] - fn_ * n[1], f[2] - fn_ * n[2]];
+        let d = nalgebra::Vector3::new(bx[k] - ax[k], by[k] - ay[k], bz[k] - az[k]);
+        let n = d / d.norm();
+        let f = nalgebra::Vector3::new(fx[k], fy[k], fz[k]);
+        let fn_ = f.dot(&n);
         jn += fn_ * dt;
-        jt += (ft[0] * ft[0] + ft[1] * ft[1] + ft[2] * ft[2]).sqrt() * dt;
+        jt += (f - n * fn_).norm() * dt;
     }
     m.insert("normal_impulse".into(), Some(jn));
     m.insert("tangential_impulse".into(), Some(jt));

@@ -330,16 +330,12 @@ pub fn check_case(
         match o {
             Ok(o) => engines.push(EngineResult {
                 source: o.source.to_string(),
-                version: match &o.provenance {
-                    Some(p) => format!("{} ({})", p.engine_version, p.variant),
-                    None if name.starts_with("crossdem@") => {
-                        format!(
-                            "{} (conventions of {})",
-                            env!("CARGO_PKG_VERSION"),
-                            &name[9..]
-                        )
+                version: match (&o.provenance, name.strip_prefix("crossdem@")) {
+                    (Some(p), _) => format!("{} ({})", p.engine_version, p.variant),
+                    (None, Some(e)) => {
+                        format!("{} (conventions of {e})", env!("CARGO_PKG_VERSION"))
                     }
-                    None => "unknown".into(),
+                    (None, None) => "unknown".into(),
                 },
                 engine: name,
                 trace: o.trace,

@@ -100,13 +100,12 @@ fn each_history_setting_matches_its_engine_better_than_the_other() {
 /// rolling-plane cut to its first 60 steps (the rolling moment caps at step 46), every step
 /// traced: the reduced scene that pinned LIGGGHTS' wall spin factor and both engines' step-0
 /// rolling history.
-fn rolling_start(edit: impl Fn(&mut scene::Conventions)) -> scene::Setup {
+fn rolling_start() -> scene::Setup {
     let p = Path::new("cases/rolling-plane.toml");
     let mut f = scene::parse_file(&std::fs::read_to_string(p).unwrap(), p).unwrap();
     f.time.duration = 6e-4;
     f.output.every = 1;
     f.tolerances.clear();
-    edit(&mut f.conventions);
     scene::validate(f, p).unwrap()
 }
 
@@ -128,11 +127,11 @@ fn largest_rel(a: &Trace, b: &Trace) -> f64 {
 #[test]
 fn liggghts_rolling_needs_its_wall_spin_factor_and_setup_increment() {
     use scene::{HistoryAtStep0, WallRollingSpin};
-    let Some(lig) = trace(&rolling_start(|_| {}), Engine::Liggghts) else {
+    let Some(lig) = trace(&rolling_start(), Engine::Liggghts) else {
         return;
     };
     let core = |edit: &dyn Fn(&mut scene::Conventions)| {
-        let mut s = rolling_start(|c| edit(c));
+        let mut s = rolling_start();
         s.conventions = crossdem::adapters::conventions_of(Engine::Liggghts, s.conventions)
             .map(|mut c| {
                 edit(&mut c);
@@ -161,7 +160,7 @@ fn liggghts_rolling_needs_its_wall_spin_factor_and_setup_increment() {
 #[test]
 fn yade_rolling_stores_its_first_increment() {
     use scene::HistoryAtStep0;
-    let base = rolling_start(|_| {});
+    let base = rolling_start();
     let Some(yade) = trace(&base, Engine::Yade) else {
         return;
     };

@@ -5,9 +5,7 @@ use super::energy::{ContactEnergy, Energy};
 use super::law::{self, Geometry, History, Kinematics, Response, StepContext};
 use super::model::{reduced_mass, rolling_radius, ContactRule, PairParams};
 use crate::error::{Error, Result};
-use crate::scene::{
-    HistoryAtStep0, HistoryUpdate, Plane, RollingHistory, Setup, WallRollingSpin, WallTorqueArm,
-};
+use crate::scene::{Conventions, HistoryAtStep0, Plane, Setup, WallRollingSpin, WallTorqueArm};
 use nalgebra::Vector3;
 use rayon::prelude::*;
 use std::time::{Duration, Instant};
@@ -51,11 +49,7 @@ pub struct World {
     planes: Vec<Plane>,
     rules: Vec<ContactRule>,
     rule_index: Vec<Vec<Option<usize>>>,
-    history_update: HistoryUpdate,
-    wall_arm: WallTorqueArm,
-    history_at_step0: HistoryAtStep0,
-    rolling_history: RollingHistory,
-    wall_rolling_spin: WallRollingSpin,
+    conventions: Conventions,
     pairs: Vec<Contact>,
     walls: Vec<Contact>,
     /// Normal force summed over each plane's contacts at the current step, N.
@@ -90,11 +84,7 @@ impl World {
             planes: setup.planes.clone(),
             rules: setup.rules.clone(),
             rule_index: setup.rule_index.clone(),
-            history_update: setup.conventions.tangential_history,
-            wall_arm: setup.conventions.wall_torque_arm,
-            history_at_step0: setup.conventions.history_at_step0,
-            rolling_history: setup.conventions.rolling_history,
-            wall_rolling_spin: setup.conventions.wall_rolling_spin,
+            conventions: setup.conventions,
             pairs: Vec::new(),
             walls: Vec::new(),
             plane_force: vec![0.0; setup.planes.len()],
@@ -115,9 +105,9 @@ impl World {
         let ctx = StepContext {
             dt: w.dt,
             work_dt: 0.0,
-            update_history: w.history_at_step0 == HistoryAtStep0::Store,
-            history: w.history_update,
-            rolling_history: w.rolling_history,
+            update_history: w.conventions.history_at_step0 == HistoryAtStep0::Store,
+            history: w.conventions.tangential_history,
+            rolling_history: w.conventions.rolling_history,
         };
         w.compute_forces(&ctx);
         w.check_finite()?;
@@ -156,8 +146,8 @@ impl World {
             dt,
             work_dt: dt,
             update_history: true,
-            history: self.history_update,
-            rolling_history: self.rolling_history,
+            history: self.conventions.tangential_history,
+            rolling_history: self.conventions.rolling_history,
         };
         self.compute_forces(&ctx);
 
@@ -217,7 +207,7 @@ impl World {
     fn wall_geometry(&self, p: usize, b: usize) -> Geometry {
         let pl = &self.planes[p];
         let delta = self.radius[b] - (self.pos[b] - pl.point).dot(&pl.normal);
-        let arm_b = match self.wall_arm {
+        let arm_b = match self.conventions.wall_torque_arm {
             WallTorqueArm::RMinusHalfDelta => self.radius[b] - 0.5 * delta,
             WallTorqueArm::RMinusDelta => self.radius[b] - delta,
         };
@@ -241,7 +231,7 @@ impl World {
     }
 
     fn wall_kinematics(&self, b: usize, g: &Geometry) -> Kinematics {
-        let w_roll = match self.wall_rolling_spin {
+        let w_roll = match self.conventions.wall_rolling_spin {
             WallRollingSpin::Omega => -self.omega[b],
             WallRollingSpin::OmegaArmRatio => {
                 let r = self.radius[b];

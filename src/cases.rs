@@ -47,6 +47,11 @@ pub const CANONICAL: &[Case] = &[
         file: "cases/rolling-plane.toml",
         text: include_str!("../cases/rolling-plane.toml"),
     },
+    Case {
+        name: "rolling-pair",
+        file: "cases/rolling-pair.toml",
+        text: include_str!("../cases/rolling-pair.toml"),
+    },
 ];
 
 pub fn find(name: &str) -> Option<&'static Case> {

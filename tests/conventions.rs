@@ -109,9 +109,13 @@ fn rolling_start() -> scene::Setup {
     scene::validate(f, p).unwrap()
 }
 
-fn largest_rel(a: &Trace, b: &Trace) -> f64 {
+/// The rolling-plane sphere's columns.
+const BALL: &[&str] = &["ball.vx", "ball.wy", "ball.x"];
+
+/// Largest difference of the named columns, each relative to b's largest |value|.
+fn largest_rel(a: &Trace, b: &Trace, columns: &[&str]) -> f64 {
     let mut worst: f64 = 0.0;
-    for name in ["ball.vx", "ball.wy", "ball.x"] {
+    for name in columns {
         let (x, y) = (a.get(name).unwrap(), b.get(name).unwrap());
         let scale = y.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
         for (p, q) in x.iter().zip(y) {
@@ -140,12 +144,17 @@ fn liggghts_rolling_needs_its_wall_spin_factor_and_setup_increment() {
             .unwrap();
         trace(&s, Engine::Crossdem).unwrap()
     };
-    let same = largest_rel(&core(&|_| {}), &lig);
+    let same = largest_rel(&core(&|_| {}), &lig, BALL);
     let plain_spin = largest_rel(
         &core(&|c| c.wall_rolling_spin = WallRollingSpin::Omega),
         &lig,
+        BALL,
     );
-    let stored = largest_rel(&core(&|c| c.history_at_step0 = HistoryAtStep0::Store), &lig);
+    let stored = largest_rel(
+        &core(&|c| c.history_at_step0 = HistoryAtStep0::Store),
+        &lig,
+        BALL,
+    );
     eprintln!(
         "LIGGGHTS rolling start: as LIGGGHTS {same:.2e}, plain ω {plain_spin:.2e}, step-0 \
          history stored {stored:.2e}"
@@ -169,11 +178,39 @@ fn yade_rolling_stores_its_first_increment() {
         crossdem::adapters::conventions_of(Engine::Yade, base.conventions).unwrap();
     let mut skip = as_yade.clone();
     skip.conventions.history_at_step0 = HistoryAtStep0::Skip;
-    let same = largest_rel(&trace(&as_yade, Engine::Crossdem).unwrap(), &yade);
-    let skipped = largest_rel(&trace(&skip, Engine::Crossdem).unwrap(), &yade);
+    let same = largest_rel(&trace(&as_yade, Engine::Crossdem).unwrap(), &yade, BALL);
+    let skipped = largest_rel(&trace(&skip, Engine::Crossdem).unwrap(), &yade, BALL);
     eprintln!("YADE rolling start: as YADE {same:.2e}, step-0 history skipped {skipped:.2e}");
     // YADE's first increment uses ω(−dt/2), the core's ω(0): 1.5e-11 of x's 6e-4 m range, and
     // six orders of magnitude below what the other step-0 setting gives.
     assert!(same < 1e-9, "{same:e}");
     assert!(skipped > 1e3 * same, "{skipped:e}");
+}
+
+/// rolling-pair for its first 0.3 s, every step traced: the normal turns on a three-dimensional
+/// path, so LIGGGHTS' unturned epsd2 moment (`rolling_history = keep`) shows.
+#[test]
+fn liggghts_never_turns_its_rolling_moment() {
+    use scene::RollingHistory;
+    let p = Path::new("cases/rolling-pair.toml");
+    let mut f = scene::parse_file(&std::fs::read_to_string(p).unwrap(), p).unwrap();
+    f.time.duration = 0.3;
+    f.tolerances.clear();
+    let base = scene::validate(f, p).unwrap();
+    let Some(lig) = trace(&base, Engine::Liggghts) else {
+        return;
+    };
+    let mut kept = base.clone();
+    kept.conventions =
+        crossdem::adapters::conventions_of(Engine::Liggghts, base.conventions).unwrap();
+    let mut turned = kept.clone();
+    turned.conventions.rolling_history = RollingHistory::AsTangential;
+    let rel = |s: &scene::Setup| {
+        let t = trace(s, Engine::Crossdem).unwrap();
+        largest_rel(&t, &lig, &["top.x", "top.y", "top.wy"])
+    };
+    let (same, other) = (rel(&kept), rel(&turned));
+    eprintln!("rolling-pair, 0.3 s: moment kept {same:.2e}, turned with the frame {other:.2e}");
+    assert!(same < 1e-13, "{same:e}");
+    assert!(other > 1e3 * same.max(1e-16), "{other:e}");
 }

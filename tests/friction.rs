@@ -139,3 +139,30 @@ fn rolling_sphere_stops_at_the_constant_torque_time() {
     eprintln!("stopping time {t0:.6} s, constant-torque value {t_stop:.6} s, relative {rel:.3e}");
     assert!(rel < 0.01, "{t0} vs {t_stop}");
 }
+
+/// A fixed sphere takes forces but never moves (gravity does not act on it either), and the
+/// sphere resting on it at m·g/k_n stays in equilibrium: the contact's force balances the
+/// weight of the top sphere alone.
+#[test]
+fn a_fixed_sphere_holds_still_under_its_load() {
+    let p = Path::new("cases/rolling-pair.toml");
+    let mut f = scene::parse_file(&std::fs::read_to_string(p).unwrap(), p).unwrap();
+    f.spheres[1].velocity = [0.0; 3];
+    f.spheres[1].spin = [0.0; 3];
+    f.time.duration = 0.1;
+    let s = scene::validate(f, p).unwrap();
+    let mut w = World::new(&s).unwrap();
+    for _ in 0..s.steps {
+        w.step().unwrap();
+    }
+    assert_eq!(w.pos[0], s.spheres[0].position);
+    assert_eq!(w.vel[0], nalgebra::Vector3::zeros());
+    // The top sphere started at the static overlap: it drifts only by round-off.
+    let dz = (w.pos[1].z - s.spheres[1].position.z).abs();
+    assert!(dz < 1e-12, "top sphere moved by {dz:e} m");
+    assert!(
+        (w.force[0].z + s.spheres[1].mass * 9.81).abs() < 1e-6 * s.spheres[1].mass * 9.81,
+        "the base carries the top sphere's weight: {}",
+        w.force[0].z
+    );
+}

@@ -78,8 +78,15 @@ impl World {
             torque: vec![V3::zeros(); s.len()],
             radius: s.iter().map(|s| s.radius).collect(),
             mass: s.iter().map(|s| s.mass).collect(),
-            inv_mass: s.iter().map(|s| 1.0 / s.mass).collect(),
-            inv_inertia: s.iter().map(|s| 1.0 / s.inertia()).collect(),
+            // A fixed sphere takes no force: its inverse mass and inertia are zero.
+            inv_mass: s
+                .iter()
+                .map(|s| if s.fixed { 0.0 } else { 1.0 / s.mass })
+                .collect(),
+            inv_inertia: s
+                .iter()
+                .map(|s| if s.fixed { 0.0 } else { 1.0 / s.inertia() })
+                .collect(),
             material: s.iter().map(|s| s.material).collect(),
             planes: setup.planes.clone(),
             rules: setup.rules.clone(),
@@ -165,7 +172,12 @@ impl World {
             .par_iter_mut()
             .zip(self.force.par_iter())
             .zip(self.inv_mass.par_iter())
-            .for_each(|((v, f), im)| *v += (f * *im + g) * h);
+            // Gravity acts on what moves; a fixed sphere (zero inverse mass) stays at rest.
+            .for_each(|((v, f), im)| {
+                if *im > 0.0 {
+                    *v += (f * *im + g) * h
+                }
+            });
         self.omega
             .par_iter_mut()
             .zip(self.torque.par_iter())
@@ -246,6 +258,17 @@ impl World {
         }
     }
 
+    /// Reduced mass of a pair of spheres; against a fixed one it is the other's mass, as
+    /// against a plane (two fixed spheres keep their finite reduced mass, so that a dashpot
+    /// between them stays finite; it moves neither).
+    fn pair_mass(&self, a: usize, b: usize) -> f64 {
+        match (self.inv_mass[a] == 0.0, self.inv_mass[b] == 0.0) {
+            (false, true) => self.mass[a],
+            (true, false) => self.mass[b],
+            _ => reduced_mass(self.mass[a], Some(self.mass[b])),
+        }
+    }
+
     fn rule(&self, ma: usize, mb: usize) -> &ContactRule {
         let i =
             self.rule_index[ma][mb].expect("validated: every touching material pair has a rule");
@@ -277,7 +300,7 @@ impl World {
                 None => {
                     let rule = self.rule(self.material[ai], self.material[bi]);
                     let params = rule.mix(
-                        reduced_mass(self.mass[ai], Some(self.mass[bi])),
+                        self.pair_mass(ai, bi),
                         rolling_radius(self.radius[ai], Some(self.radius[bi])),
                     );
                     let g = self.pair_geometry(ai, bi);
@@ -426,7 +449,9 @@ impl World {
         e.pot = 0.0;
         for i in 0..self.pos.len() {
             e.kin_trans += 0.5 * self.mass[i] * self.vel[i].norm_squared();
-            e.kin_rot += 0.5 / self.inv_inertia[i] * self.omega[i].norm_squared();
+            if self.inv_inertia[i] > 0.0 {
+                e.kin_rot += 0.5 / self.inv_inertia[i] * self.omega[i].norm_squared();
+            }
             e.pot -= self.mass[i] * self.gravity.dot(&self.pos[i]);
         }
         self.timers.energy += t0.elapsed();

@@ -259,6 +259,10 @@ pub struct SphereSpec {
     pub spin: Vec3,
     /// Overrides ρ·V when the case fixes the mass (stack9: m = 1361 kg).
     pub mass: Option<f64>,
+    /// Held in place: it never moves, gravity does not act on it, and a contact with it has the
+    /// other sphere's mass as its reduced mass (like a plane).
+    #[serde(default)]
+    pub fixed: bool,
 }
 
 /// A regular grid of spheres with radii drawn uniformly from [radius_min, radius_max] by a seeded

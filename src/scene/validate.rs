@@ -44,6 +44,8 @@ pub struct Sphere {
     pub position: Vector3<f64>,
     pub velocity: Vector3<f64>,
     pub spin: Vector3<f64>,
+    /// Held in place (see `SphereSpec::fixed`).
+    pub fixed: bool,
 }
 
 impl Sphere {
@@ -422,14 +424,23 @@ pub(super) fn validate(f: SceneFile, path: &Path) -> Result<Setup, SceneError> {
                 return Err(c.err(format!("{p}.name"), format!("duplicate body name `{n}`")));
             }
         }
+        let velocity = c.vec3(&format!("{p}.velocity"), s.velocity)?;
+        let spin = c.vec3(&format!("{p}.spin"), s.spin)?;
+        if s.fixed && (velocity != Vector3::zeros() || spin != Vector3::zeros()) {
+            return Err(c.err(
+                format!("{p}.fixed"),
+                "a fixed sphere does not move: give it no velocity and no spin",
+            ));
+        }
         spheres.push(Sphere {
             name: s.name.clone(),
             material,
             radius,
             mass,
             position: c.vec3(&format!("{p}.position"), s.position)?,
-            velocity: c.vec3(&format!("{p}.velocity"), s.velocity)?,
-            spin: c.vec3(&format!("{p}.spin"), s.spin)?,
+            velocity,
+            spin,
+            fixed: s.fixed,
         });
     }
     for (i, g) in f.grids.iter().enumerate() {
@@ -517,6 +528,7 @@ pub(super) fn validate(f: SceneFile, path: &Path) -> Result<Setup, SceneError> {
                 position: Vector3::from(pos),
                 velocity,
                 spin: Vector3::zeros(),
+                fixed: false,
             });
         }
     }

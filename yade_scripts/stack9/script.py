@@ -60,6 +60,7 @@ MATERIALS = {
     'ball': dict(kn=real('20000000.0'), cn=real('0.0'), ks=real('0.0'), cs=real('0.0'), frictionAngle=real('0.0')),
     'wall': dict(kn=real('20000000.0'), cn=real('0.0'), ks=real('0.0'), cs=real('0.0'), frictionAngle=real('0.0')),
 }
+FIXED = []  # spheres held in place (dynamic = False)
 PLANE_KIND = 'box'
 PLANES = [  # name, material, axis, side the spheres live on, position
     ('floor', 'wall', 2, 1, real('0.0')),
@@ -122,6 +123,8 @@ with open(PACKING) as fh:
         b.state.inertia = Vector3(inertia, inertia, inertia)
         b.state.vel = Vector3(real(c[6]), real(c[7]), real(c[8]))
         b.state.angVel = Vector3(real(c[9]), real(c[10]), real(c[11]))
+        if len(spheres) in FIXED:
+            b.dynamic = False   # all six degrees of freedom blocked; gravity does not act
         spheres.append(O.bodies.append(b))
 
 planes = []
@@ -176,8 +179,11 @@ def record():
     ep = real('0')
     for bid in spheres:
         s = O.bodies[bid].state
-        a = O.forces.f(bid, sync=True) / s.mass + GRAVITY
-        alpha = O.forces.t(bid, sync=True) / s.inertia[0]
+        if O.bodies[bid].dynamic:
+            a = O.forces.f(bid, sync=True) / s.mass + GRAVITY
+            alpha = O.forces.t(bid, sync=True) / s.inertia[0]
+        else:
+            a = alpha = Vector3(0, 0, 0)
         v = s.vel + a * half
         w = s.angVel + alpha * half
         vel[bid] = v

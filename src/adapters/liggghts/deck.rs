@@ -158,6 +158,20 @@ pub fn plan(setup: &Setup) -> Result<Plan> {
         ));
     }
 
+    if setup.spheres.iter().any(|s| s.fixed)
+        && setup
+            .rules
+            .iter()
+            .any(|r| matches!(r.damping, Damping::Ratio { .. }))
+    {
+        return Err(unsupported(
+            setup,
+            "a damping ratio in a scene with fixed spheres: their contacts take the other \
+             sphere's mass as reduced mass, which the per-type gamman_abs matrix built from the \
+             atoms' masses does not (give the damping as `absolute`)",
+        ));
+    }
+
     // Planes: axis-aligned only (primitive walls).
     let mut axes = Vec::new();
     for p in &setup.planes {
@@ -960,7 +974,19 @@ pub fn render(setup: &Setup, plan: &Plan) -> Generated {
             );
         }
     }
-    line!("fix             integr all nve/sphere");
+    let fixed: Vec<String> = (0..setup.spheres.len())
+        .filter(|&i| setup.spheres[i].fixed)
+        .map(|i| (i + 1).to_string())
+        .collect();
+    if fixed.is_empty() {
+        line!("fix             integr all nve/sphere");
+    } else {
+        // Fixed spheres are atoms outside the integrated group: forces (and gravity) reach
+        // them, but nothing moves them.
+        line!("group           held id {}", fixed.join(" "));
+        line!("group           mobile subtract all held");
+        line!("fix             integr mobile nve/sphere");
+    }
     line!("");
 
     // ---- output ----

@@ -29,6 +29,8 @@ with open(PACKING) as fh:
         b.state.inertia = Vector3(inertia, inertia, inertia)
         b.state.vel = Vector3(real(c[6]), real(c[7]), real(c[8]))
         b.state.angVel = Vector3(real(c[9]), real(c[10]), real(c[11]))
+        if len(spheres) in FIXED:
+            b.dynamic = False   # all six degrees of freedom blocked; gravity does not act
         spheres.append(O.bodies.append(b))
 
 planes = []
@@ -83,8 +85,11 @@ def record():
     ep = real('0')
     for bid in spheres:
         s = O.bodies[bid].state
-        a = O.forces.f(bid, sync=True) / s.mass + GRAVITY
-        alpha = O.forces.t(bid, sync=True) / s.inertia[0]
+        if O.bodies[bid].dynamic:
+            a = O.forces.f(bid, sync=True) / s.mass + GRAVITY
+            alpha = O.forces.t(bid, sync=True) / s.inertia[0]
+        else:
+            a = alpha = Vector3(0, 0, 0)
         v = s.vel + a * half
         w = s.angVel + alpha * half
         vel[bid] = v

@@ -517,6 +517,16 @@ pub fn generate(setup: &Setup) -> Result<Generated> {
                 ),
             ));
         }
+        if matches!(r.damping, Damping::Ratio { .. }) && setup.spheres.iter().any(|s| s.fixed) {
+            return Err(unsupported(
+                setup,
+                format!(
+                    "rule {pair} gives damping as a ratio in a scene with fixed spheres, whose \
+                     contacts have the other sphere's mass as reduced mass; ViscElMat's c_n is \
+                     per material (give the damping as `absolute`)"
+                ),
+            ));
+        }
         if matches!(r.damping, Damping::Ratio { .. }) && m_eff.is_none() {
             return Err(unsupported(
                 setup,
@@ -631,9 +641,15 @@ pub fn generate(setup: &Setup) -> Result<Generated> {
     }
     let mut packing = String::from("material,radius,mass,x,y,z,vx,vy,vz,wx,wy,wz\n");
     for (i, s) in setup.spheres.iter().enumerate() {
-        let a = w0.force[i] / s.mass + setup.gravity;
-        let v = s.velocity - a * (0.5 * dt);
-        let w = s.spin - w0.torque[i] / s.inertia() * (0.5 * dt);
+        let (v, w) = if s.fixed {
+            (s.velocity, s.spin)
+        } else {
+            let a = w0.force[i] / s.mass + setup.gravity;
+            (
+                s.velocity - a * (0.5 * dt),
+                s.spin - w0.torque[i] / s.inertia() * (0.5 * dt),
+            )
+        };
         let cells = [
             s.radius,
             s.mass,
@@ -886,6 +902,17 @@ pub fn generate(setup: &Setup) -> Result<Generated> {
         line(&mut s, &format!("    '{}': dict({values}),", names[i]));
     }
     line(&mut s, "}");
+    let fixed: Vec<String> = (0..setup.spheres.len())
+        .filter(|&i| setup.spheres[i].fixed)
+        .map(|i| i.to_string())
+        .collect();
+    line(
+        &mut s,
+        &format!(
+            "FIXED = [{}]  # spheres held in place (dynamic = False)",
+            fixed.join(", ")
+        ),
+    );
     line(&mut s, &format!("PLANE_KIND = '{plane_kind}'"));
     line(
         &mut s,

@@ -2,7 +2,7 @@
 
 use crate::analytic::drop::{DropParams, DropSolution};
 use crate::dem::model::Damping;
-use crate::dem::{Energy, World};
+use crate::dem::{specimen, Energy, World};
 use crate::error::{Error, Result};
 use crate::scene::{Field, Setup};
 use crate::summary::{summarize, RunInfo, Summary, SCHEMA};
@@ -52,6 +52,7 @@ struct EnergyColumns {
     tangential: bool,
     tangential_dashpot: bool,
     rolling: bool,
+    walls: bool,
 }
 
 impl EnergyColumns {
@@ -62,6 +63,7 @@ impl EnergyColumns {
             tangential: r.iter().any(|r| r.tangential.is_some()),
             tangential_dashpot: r.iter().any(|r| r.tangential.is_some_and(|t| t.cs > 0.0)),
             rolling: r.iter().any(|r| r.rolling.is_some()),
+            walls: !setup.stages.is_empty(),
         }
     }
 
@@ -85,6 +87,9 @@ impl EnergyColumns {
         if self.rolling {
             v.push("e_diss_rolling");
         }
+        if self.walls {
+            v.push("e_wall_work");
+        }
         v.push("e_total");
         v
     }
@@ -103,6 +108,7 @@ impl EnergyColumns {
                 "e_diss_tangential_dashpot" => e.diss_tangential_dashpot,
                 "e_diss_tangential_slip" => e.diss_tangential_slip,
                 "e_diss_rolling" => e.diss_rolling,
+                "e_wall_work" => e.wall_work,
                 "e_total" => e.total(),
                 other => unreachable!("energy column {other} has no value"),
             })
@@ -122,11 +128,39 @@ pub fn columns(setup: &Setup) -> Vec<(String, String)> {
         c.push((format!("{}.fn", p.name), "N".into()));
     }
     c.push(("contacts".into(), "-".into()));
+    if setup.specimen.is_some() {
+        c.extend(
+            SPECIMEN_COLUMNS
+                .iter()
+                .map(|(n, u)| (n.to_string(), u.to_string())),
+        );
+    }
     for n in EnergyColumns::of(setup).names() {
         c.push((n.into(), "J".into()));
     }
     c
 }
+
+/// The specimen's columns (a scene with a `[specimen]`): wall stresses per axis (mean of the two
+/// walls, compression positive), σ1 = σ_zz (axial), σ3 = σ_xx (lateral), their ratio, ε11, the
+/// box, void ratio, mean speed, coordination, the Love–Weber diagonal and the stage index.
+const SPECIMEN_COLUMNS: &[(&str, &str)] = &[
+    ("sigma_xx", "Pa"),
+    ("sigma_yy", "Pa"),
+    ("sigma_zz", "Pa"),
+    ("stress_ratio", "-"),
+    ("eps11", "-"),
+    ("box_x", "m"),
+    ("box_y", "m"),
+    ("box_z", "m"),
+    ("void_ratio", "-"),
+    ("mean_speed", "m/s"),
+    ("coordination", "-"),
+    ("lw_xx", "Pa"),
+    ("lw_yy", "Pa"),
+    ("lw_zz", "Pa"),
+    ("stage", "-"),
+];
 
 fn field_value(w: &World, body: usize, f: Field) -> f64 {
     use Field::*;
@@ -146,7 +180,35 @@ fn field_value(w: &World, body: usize, f: Field) -> f64 {
     }
 }
 
-fn record(setup: &Setup, ecols: &EnergyColumns, w: &mut World, trace: &mut Trace) {
+/// The specimen's row of a trace line, with the Love–Weber stress filled in.
+fn as_row<'a>(
+    w: &World,
+    s: &'a mut Option<(specimen::Measures, f64, usize)>,
+) -> Option<SpecimenRow<'a>> {
+    s.as_mut().map(|(m, strain, stage)| {
+        m.love_weber = specimen::love_weber(w, m);
+        SpecimenRow {
+            m,
+            strain: *strain,
+            stage: *stage,
+        }
+    })
+}
+
+/// The specimen's state at one step, for the trace and the stage controller.
+struct SpecimenRow<'a> {
+    m: &'a specimen::Measures,
+    strain: f64,
+    stage: usize,
+}
+
+fn record(
+    setup: &Setup,
+    ecols: &EnergyColumns,
+    w: &mut World,
+    sp: Option<SpecimenRow>,
+    trace: &mut Trace,
+) {
     let mut row = vec![w.time()];
     for t in &setup.track {
         for f in &t.fields {
@@ -155,24 +217,38 @@ fn record(setup: &Setup, ecols: &EnergyColumns, w: &mut World, trace: &mut Trace
     }
     row.extend_from_slice(&w.plane_force);
     row.push(w.contact_count() as f64);
+    if let Some(SpecimenRow { m, strain, stage }) = sp {
+        row.extend_from_slice(&m.sigma);
+        row.push(m.sigma[2] / m.sigma[0]);
+        row.push(strain);
+        row.extend_from_slice(&m.extents);
+        row.extend([m.void_ratio, m.mean_speed, m.coordination]);
+        row.extend_from_slice(&m.love_weber);
+        row.push(stage as f64);
+    }
     let e = w.energy();
     row.extend(ecols.values(&e));
     trace.push_row(&row);
 }
 
 fn run_info(setup: &Setup, engine: &str, threads: usize, wall: f64) -> RunInfo {
+    run_info_steps(setup, engine, threads, wall, setup.steps)
+}
+
+fn run_info_steps(setup: &Setup, engine: &str, threads: usize, wall: f64, steps: u64) -> RunInfo {
     RunInfo {
         engine: engine.into(),
         case: setup.name.clone(),
         dt: setup.dt,
         dt_over_critical: setup.dt / setup.dt_critical,
         dt_over_contact_duration: setup.dt / setup.contact_duration,
-        steps: setup.steps,
+        steps,
         particles: setup.spheres.len(),
         threads,
         wall_time_s: wall,
+        stages: Vec::new(),
         particle_steps_per_s: if wall > 0.0 {
-            setup.spheres.len() as f64 * setup.steps as f64 / wall
+            setup.spheres.len() as f64 * steps as f64 / wall
         } else {
             0.0
         },
@@ -229,12 +305,46 @@ pub fn run_core(setup: &Setup, opts: &RunOptions) -> Result<(Trace, Summary)> {
         let pb = progress_bar(setup.steps, opts.progress, &setup.name);
         let start = Instant::now();
         let mut w = World::new(setup)?;
-        record(setup, &ecols, &mut w, &mut trace);
+        let solid: f64 = setup
+            .spheres
+            .iter()
+            .map(|s| 4.0 / 3.0 * std::f64::consts::PI * s.radius.powi(3))
+            .sum();
+        let mut ctl = specimen::Controller::new(setup, &w);
+        // Stages need the wall stresses and the mean speed every step; the Love–Weber sum is
+        // added at output rows only.
+        let mut specimen_row = |w: &mut World| {
+            let sp = setup.specimen.as_ref()?;
+            let m = specimen::measure(w, sp, solid);
+            let (strain, stage) = match ctl.as_mut() {
+                Some(c) => {
+                    c.update(setup, w, &m);
+                    (c.axial_strain(w, sp), c.stage)
+                }
+                None => (0.0, 0),
+            };
+            Some((m, strain, stage))
+        };
+        let staged = !setup.stages.is_empty();
+        let mut s0 = specimen_row(&mut w);
+        let r0 = as_row(&w, &mut s0);
+        record(setup, &ecols, &mut w, r0, &mut trace);
         let every = setup.output_every as u64;
-        for n in 1..=setup.steps {
+        let mut n = 0;
+        let mut done = false;
+        while n < setup.steps && !done {
             w.step()?;
-            if n % every == 0 || n == setup.steps {
-                record(setup, &ecols, &mut w, &mut trace);
+            n += 1;
+            let out = n % every == 0 || n == setup.steps;
+            let mut s = if staged || out {
+                specimen_row(&mut w)
+            } else {
+                None
+            };
+            done = staged && s.as_ref().is_some_and(|s| s.2 >= setup.stages.len());
+            if out || done {
+                let r = as_row(&w, &mut s);
+                record(setup, &ecols, &mut w, r, &mut trace);
             }
             if n % 1024 == 0 {
                 pb.set_position(n);
@@ -242,7 +352,8 @@ pub fn run_core(setup: &Setup, opts: &RunOptions) -> Result<(Trace, Summary)> {
         }
         pb.finish_and_clear();
         let wall = start.elapsed().as_secs_f64();
-        let info = run_info(setup, "crossdem", threads, wall);
+        let mut info = run_info_steps(setup, "crossdem", threads, wall, n);
+        info.stages = specimen::stage_ends(&ctl);
         let metrics = summarize(&trace, setup.summary.as_ref(), setup.dt);
         Ok((
             trace,

@@ -29,6 +29,19 @@ pub struct RunInfo {
     pub threads: usize,
     pub wall_time_s: f64,
     pub particle_steps_per_s: f64,
+    /// How each loading stage ended (scenes with stages only).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub stages: Vec<StageEnd>,
+}
+
+/// The end of one loading stage.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StageEnd {
+    pub name: String,
+    /// Time the stage ended, s.
+    pub t: f64,
+    /// Its end conditions held (false: its max_time ran out first).
+    pub converged: bool,
 }
 
 pub type Metrics = BTreeMap<String, Option<f64>>;

@@ -57,6 +57,7 @@ fn engine(name: &str, source: &str, trace: Trace, wall: f64) -> EngineResult {
                 threads: 1,
                 wall_time_s: wall,
                 particle_steps_per_s: trace.len() as f64 / wall,
+                stages: Vec::new(),
             },
             metrics: BTreeMap::from([("apex_1".to_string(), Some(0.7))]),
             exact: BTreeMap::new(),

@@ -18,6 +18,8 @@ pub struct Energy {
     pub diss_tangential_dashpot: f64,
     pub diss_tangential_slip: f64,
     pub diss_rolling: f64,
+    /// Work moving planes did on the spheres (energy fed in, so it counts against the total).
+    pub wall_work: f64,
 }
 
 impl Energy {
@@ -32,6 +34,7 @@ impl Energy {
             + self.diss_tangential_dashpot
             + self.diss_tangential_slip
             + self.diss_rolling
+            - self.wall_work
     }
 }
 

@@ -7,6 +7,7 @@ pub mod broad;
 pub mod energy;
 pub mod law;
 pub mod model;
+pub mod specimen;
 mod world;
 
 pub use energy::Energy;

@@ -54,6 +54,13 @@ pub struct World {
     walls: Vec<Contact>,
     /// Normal force summed over each plane's contacts at the current step, N.
     pub plane_force: Vec<f64>,
+    /// Sphere contacts on each plane at the current step.
+    pub plane_contacts: Vec<usize>,
+    /// Each plane's speed along its own normal (into the spheres' side), m/s, during the next
+    /// step; set by a stage controller, zero otherwise.
+    pub plane_speed: Vec<f64>,
+    /// Work the moving planes have done on the spheres (trapezoidal, like the dissipation).
+    wall_work: f64,
     /// Accumulated dissipation and current elastic store of the contacts.
     contact_energy: Energy,
     pub timers: StageTimers,
@@ -95,6 +102,9 @@ impl World {
             pairs: Vec::new(),
             walls: Vec::new(),
             plane_force: vec![0.0; setup.planes.len()],
+            plane_contacts: vec![0; setup.planes.len()],
+            plane_speed: vec![0.0; setup.planes.len()],
+            wall_work: 0.0,
             contact_energy: Energy::default(),
             timers: StageTimers::default(),
             // A tenth of the smallest radius: a sphere crosses it in dozens of steps at any
@@ -137,6 +147,37 @@ impl World {
         self.pairs.len() + self.walls.len()
     }
 
+    /// Sphere–sphere contacts at the current step.
+    pub fn pair_contact_count(&self) -> usize {
+        self.pairs.len()
+    }
+
+    pub fn planes(&self) -> &[Plane] {
+        &self.planes
+    }
+
+    /// Σ over the contacts of branch vector ⊗ force, compression positive: for a pair
+    /// (x_b − x_a) ⊗ f_b, for a plane contact (x_b − x_c) ⊗ f_b with x_c the sphere centre's
+    /// foot on the plane. Over
+    /// the volume it holds, this is the Love–Weber stress; it equals the boundary stress when
+    /// every sphere is in equilibrium (no inertia, no gravity).
+    pub fn love_weber_sum(&self) -> nalgebra::Matrix3<f64> {
+        let (pair_resp, wall_resp) = self.responses.split_at(self.pairs.len());
+        let mut s = nalgebra::Matrix3::zeros();
+        for (c, r) in self.pairs.iter().zip(pair_resp) {
+            let (a, b) = (c.a as usize, c.b as usize);
+            s += (self.pos[b] - self.pos[a]) * r.force_b.transpose();
+        }
+        for (c, r) in self.walls.iter().zip(wall_resp) {
+            let (p, b) = (c.a as usize, c.b as usize);
+            // The branch to the foot on the plane (R − δ), not to the overlap's midpoint: the
+            // box's stress is the walls', so that is where the boundary forces act.
+            let g = self.wall_geometry(p, b);
+            s += (g.n * (self.radius[b] - g.delta)) * r.force_b.transpose();
+        }
+        0.5 * (s + s.transpose())
+    }
+
     /// One velocity-Verlet step: x, v and f all end at t_{n+1}. Contact laws see the half-step
     /// velocity v_{n+1/2}, exactly as LIGGGHTS' `fix nve/sphere` and YADE's leapfrog do.
     pub fn step(&mut self) -> Result<()> {
@@ -147,6 +188,11 @@ impl World {
             .par_iter_mut()
             .zip(self.vel.par_iter())
             .for_each(|(x, v)| *x += v * dt);
+        let moving = self.plane_speed.iter().any(|&v| v != 0.0);
+        let force_before = moving.then(|| self.plane_force.clone());
+        for (p, v) in self.planes.iter_mut().zip(&self.plane_speed) {
+            p.point += p.normal * (v * dt);
+        }
         self.timers.integrate += t0.elapsed();
 
         let ctx = StepContext {
@@ -157,6 +203,13 @@ impl World {
             rolling_history: self.conventions.rolling_history,
         };
         self.compute_forces(&ctx);
+        if let Some(before) = force_before {
+            // A plane moves at constant speed through the step while its force goes from F_n
+            // to F_{n+1}: the trapezoid, the same quadrature as the dissipated work.
+            for ((f0, f1), v) in before.iter().zip(&self.plane_force).zip(&self.plane_speed) {
+                self.wall_work += 0.5 * (f0 + f1) * v * dt;
+            }
+        }
 
         let t1 = Instant::now();
         self.half_kick();
@@ -242,7 +295,7 @@ impl World {
         }
     }
 
-    fn wall_kinematics(&self, b: usize, g: &Geometry) -> Kinematics {
+    fn wall_kinematics(&self, p: usize, b: usize, g: &Geometry) -> Kinematics {
         let w_roll = match self.conventions.wall_rolling_spin {
             WallRollingSpin::Omega => -self.omega[b],
             WallRollingSpin::OmegaArmRatio => {
@@ -251,7 +304,7 @@ impl World {
             }
         };
         Kinematics {
-            v_rel: self.vel[b] + self.omega[b].cross(&(-g.arm_b * g.n)),
+            v_rel: self.vel[b] + self.omega[b].cross(&(-g.arm_b * g.n)) - g.n * self.plane_speed[p],
             w_a: V3::zeros(),
             w_b: self.omega[b],
             w_roll,
@@ -380,7 +433,7 @@ impl World {
             .chain(walls.par_iter_mut().map(|c| {
                 let (p, b) = (c.a as usize, c.b as usize);
                 let g = this.wall_geometry(p, b);
-                let k = this.wall_kinematics(b, &g);
+                let k = this.wall_kinematics(p, b, &g);
                 law::evaluate(&g, &k, &c.params, &mut c.history, ctx)
             }))
             .collect_into_vec(&mut responses);
@@ -391,6 +444,7 @@ impl World {
         self.force.iter_mut().for_each(|f| *f = V3::zeros());
         self.torque.iter_mut().for_each(|t| *t = V3::zeros());
         self.plane_force.iter_mut().for_each(|f| *f = 0.0);
+        self.plane_contacts.iter_mut().for_each(|n| *n = 0);
         let mut energy = Energy {
             diss_normal: self.contact_energy.diss_normal,
             diss_tangential_dashpot: self.contact_energy.diss_tangential_dashpot,
@@ -413,6 +467,7 @@ impl World {
             self.force[b] += r.force_b;
             self.torque[b] += r.torque_b;
             self.plane_force[p] += r.fn_;
+            self.plane_contacts[p] += 1;
             r.energy.add_to(&mut energy);
         }
         self.contact_energy = energy;
@@ -428,7 +483,7 @@ impl World {
         let (a, b) = (c.a as usize, c.b as usize);
         let (g, k) = if wall {
             let g = self.wall_geometry(a, b);
-            (g, self.wall_kinematics(b, &g))
+            (g, self.wall_kinematics(a, b, &g))
         } else {
             let g = self.pair_geometry(a, b);
             (g, self.pair_kinematics(a, b, &g))
@@ -444,6 +499,7 @@ impl World {
     pub fn energy(&mut self) -> Energy {
         let t0 = Instant::now();
         let mut e = self.contact_energy;
+        e.wall_work = self.wall_work;
         e.kin_trans = 0.0;
         e.kin_rot = 0.0;
         e.pot = 0.0;

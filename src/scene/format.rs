@@ -54,6 +54,77 @@ pub struct SceneFile {
     /// Acceptance checks that `crossdem verify` applies to this case.
     #[serde(default)]
     pub tolerances: Vec<ToleranceSpec>,
+    /// The box of six planes whose stresses, strains and volume the trace reports.
+    #[serde(default)]
+    pub specimen: Option<SpecimenSpec>,
+    /// The servo law of stress-controlled walls.
+    #[serde(default)]
+    pub servo: Option<ServoSpec>,
+    /// Loading stages, run in order; without any, every plane stays where it is for
+    /// `time.duration`. With stages, `time.duration` caps the whole run.
+    #[serde(default)]
+    pub stages: Vec<StageSpec>,
+}
+
+/// A specimen: six axis-aligned planes, two per axis, facing each other.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpecimenSpec {
+    /// The planes at the low and the high end of x, y and z, by name.
+    pub x: [String; 2],
+    pub y: [String; 2],
+    pub z: [String; 2],
+}
+
+/// The servo law (one for all stress-controlled walls): each step the wall moves inward at
+/// v = gain·(σ_target − σ)·A/(max(n_c, 1)·(k_n·dt + c_n)), capped at ±max_speed: the speed
+/// that would remove `gain` of the force error in one step through the wall's n_c contacts,
+/// each answering the wall's motion with its spring (k_n·v·dt) and its dashpot (c_n·v; for a
+/// damping ratio, c_n of the heaviest sphere, the stiffest answer).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ServoSpec {
+    /// Fraction of the force error removed per step, in (0, 1].
+    pub gain: f64,
+    /// Largest wall speed, m/s.
+    pub max_speed: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StageSpec {
+    pub name: String,
+    /// Plane name → its control in this stage; planes not listed are held still.
+    #[serde(default)]
+    pub walls: std::collections::BTreeMap<String, WallControlSpec>,
+    /// Strains are measured from the start of this stage (default: from t = 0, or from the last
+    /// earlier stage that set this).
+    #[serde(default)]
+    pub strain_origin: bool,
+    pub until: UntilSpec,
+}
+
+/// Exactly one of `stress` (Pa, servo-controlled) and `velocity` (m/s, prescribed; positive
+/// moves the wall into the specimen).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WallControlSpec {
+    pub stress: Option<f64>,
+    pub velocity: Option<f64>,
+}
+
+/// When a stage ends: when every condition given holds, or at `max_time` whatever holds.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct UntilSpec {
+    /// Every stress-controlled wall within this fraction of its target.
+    pub stress_tolerance: Option<f64>,
+    /// Mean particle speed below this, m/s.
+    pub mean_speed_below: Option<f64>,
+    /// Axial strain ε11 (along z, compression positive) reached.
+    pub axial_strain: Option<f64>,
+    /// Longest the stage may last, s.
+    pub max_time: f64,
 }
 
 /// One acceptance check, on a summary metric (`metric`) or on a trace column compared row by

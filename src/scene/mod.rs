@@ -12,7 +12,8 @@ pub use format::{
 };
 pub use grid::SplitMix64;
 pub use validate::{
-    Material, Plane, ResolvedSummary, Setup, Sphere, Track, CRITICAL_STEP_SAFETY_NOTE,
+    Material, Plane, ResolvedSummary, Setup, Specimen, Sphere, Stage, Track, WallControl,
+    CRITICAL_STEP_SAFETY_NOTE,
 };
 
 use crate::error::SceneError;

@@ -1,6 +1,7 @@
 //! Scene validation: from the file as written to a [`Setup`] the engines can trust.
 
 use super::format::*;
+use super::format::{ServoSpec, UntilSpec};
 use super::grid;
 use crate::dem::model::{reduced_mass, ContactRule, Damping, Rolling, Tangential};
 use crate::error::SceneError;
@@ -121,8 +122,35 @@ pub struct Setup {
     pub planes: Vec<Plane>,
     pub track: Vec<Track>,
     pub summary: Option<ResolvedSummary>,
+    /// The box whose stresses and strains the trace reports.
+    pub specimen: Option<Specimen>,
+    pub servo: Option<ServoSpec>,
+    pub stages: Vec<Stage>,
     /// The scene as parsed, for generators that want the original wording.
     pub file: SceneFile,
+}
+
+/// Six planes bounding a box: `walls[k] = [low, high]` plane indices along axis k.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Specimen {
+    pub walls: [[usize; 2]; 3],
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum WallControl {
+    /// Servo-controlled to this normal stress, Pa.
+    Stress(f64),
+    /// Moving inward at this speed, m/s.
+    Velocity(f64),
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Stage {
+    pub name: String,
+    /// Per plane: its control, or `None` (held still).
+    pub controls: Vec<Option<WallControl>>,
+    pub strain_origin: bool,
+    pub until: UntilSpec,
 }
 
 impl Setup {
@@ -962,6 +990,133 @@ pub(super) fn validate(f: SceneFile, path: &Path) -> Result<Setup, SceneError> {
         }
     }
 
+    let specimen = match &f.specimen {
+        None => None,
+        Some(sp) => {
+            let mut walls = [[0usize; 2]; 3];
+            for (k, (axis, pair)) in [("x", &sp.x), ("y", &sp.y), ("z", &sp.z)]
+                .iter()
+                .enumerate()
+            {
+                for (side, name) in pair.iter().enumerate() {
+                    let field = format!("specimen.{axis}[{side}]");
+                    let i = planes
+                        .iter()
+                        .position(|p| &p.name == name)
+                        .ok_or_else(|| c.err(&field, format!("no plane is named `{name}`")))?;
+                    let mut want = Vector3::zeros();
+                    want[k] = if side == 0 { 1.0 } else { -1.0 };
+                    if planes[i].normal != want {
+                        return Err(c.err(
+                            &field,
+                            format!(
+                                "plane `{name}` must face into the box: normal [{}, {}, {}]",
+                                want.x, want.y, want.z
+                            ),
+                        ));
+                    }
+                    walls[k][side] = i;
+                }
+                let (lo, hi) = (planes[walls[k][0]].point[k], planes[walls[k][1]].point[k]);
+                if lo >= hi {
+                    return Err(c.err(
+                        format!("specimen.{axis}"),
+                        format!("the low plane ({lo} m) must lie below the high one ({hi} m)"),
+                    ));
+                }
+            }
+            Some(Specimen { walls })
+        }
+    };
+    if let Some(sv) = &f.servo {
+        if !(sv.gain > 0.0 && sv.gain <= 1.0) {
+            return Err(c.err(
+                "servo.gain",
+                format!(
+                    "must be in (0, 1], the fraction of the force error removed per step; got {}",
+                    sv.gain
+                ),
+            ));
+        }
+        c.positive("servo.max_speed", sv.max_speed, "m/s")?;
+    }
+    let mut stages = Vec::new();
+    for (i, st) in f.stages.iter().enumerate() {
+        let p = format!("stages[{i}]");
+        let Some(sp) = &specimen else {
+            return Err(c.err(
+                p.clone(),
+                "stages need a [specimen] (their stresses and strains are the box's)",
+            ));
+        };
+        let in_box: Vec<usize> = sp.walls.iter().flatten().copied().collect();
+        let mut controls = vec![None; planes.len()];
+        for (name, w) in &st.walls {
+            let field = format!("{p}.walls.{name}");
+            let k = planes
+                .iter()
+                .position(|q| &q.name == name)
+                .ok_or_else(|| c.err(&field, format!("no plane is named `{name}`")))?;
+            if !in_box.contains(&k) {
+                return Err(c.err(&field, "only the specimen's planes can be controlled"));
+            }
+            controls[k] = Some(match (w.stress, w.velocity) {
+                (Some(sg), None) => {
+                    if f.servo.is_none() {
+                        return Err(
+                            c.err(&field, "a stress-controlled wall needs a [servo] section")
+                        );
+                    }
+                    WallControl::Stress(c.positive(&format!("{field}.stress"), sg, "Pa")?)
+                }
+                (None, Some(v)) if v.is_finite() => WallControl::Velocity(v),
+                (None, Some(v)) => {
+                    return Err(c.err(
+                        format!("{field}.velocity"),
+                        format!("must be finite m/s, got {v}"),
+                    ))
+                }
+                _ => {
+                    return Err(c.err(
+                        &field,
+                        "give exactly one of `stress` (Pa) and `velocity` (m/s)",
+                    ))
+                }
+            });
+        }
+        let u = &st.until;
+        c.positive(&format!("{p}.until.max_time"), u.max_time, "s")?;
+        if let Some(x) = u.stress_tolerance {
+            c.positive(&format!("{p}.until.stress_tolerance"), x, "")?;
+            if !controls
+                .iter()
+                .any(|c| matches!(c, Some(WallControl::Stress(_))))
+            {
+                return Err(c.err(
+                    format!("{p}.until.stress_tolerance"),
+                    "no wall of this stage is stress-controlled",
+                ));
+            }
+        }
+        if let Some(x) = u.mean_speed_below {
+            c.positive(&format!("{p}.until.mean_speed_below"), x, "m/s")?;
+        }
+        if let Some(x) = u.axial_strain {
+            if !(x.is_finite() && x.abs() < 1.0) {
+                return Err(c.err(
+                    format!("{p}.until.axial_strain"),
+                    format!("must be a strain in (−1, 1), got {x}"),
+                ));
+            }
+        }
+        stages.push(Stage {
+            name: st.name.clone(),
+            controls,
+            strain_origin: st.strain_origin,
+            until: *u,
+        });
+    }
+
     Ok(Setup {
         name: f.name.clone(),
         description: f.description.clone(),
@@ -980,6 +1135,9 @@ pub(super) fn validate(f: SceneFile, path: &Path) -> Result<Setup, SceneError> {
         planes,
         track,
         summary,
+        specimen,
+        servo: f.servo.clone(),
+        stages,
         file: f,
     })
 }

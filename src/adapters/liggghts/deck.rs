@@ -157,6 +157,13 @@ pub fn plan(setup: &Setup) -> Result<Plan> {
             "the scene has no spheres; a LIGGGHTS deck needs at least one atom",
         ));
     }
+    if !setup.stages.is_empty() {
+        return Err(unsupported(
+            setup,
+            "the scene has loading stages (moving, servo-controlled walls); the LIGGGHTS deck \
+             does not drive walls yet",
+        ));
+    }
 
     if setup.spheres.iter().any(|s| s.fixed)
         && setup

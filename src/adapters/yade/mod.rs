@@ -482,6 +482,13 @@ pub fn conventions(scene: Conventions) -> Conventions {
 /// The script and packing for a scene, or why YADE cannot run it exactly.
 pub fn generate(setup: &Setup) -> Result<Generated> {
     let names: Vec<String> = setup.materials.iter().map(|m| m.name.clone()).collect();
+    if !setup.stages.is_empty() {
+        return Err(unsupported(
+            setup,
+            "the scene has loading stages (moving, servo-controlled walls); the YADE script \
+             does not drive walls yet",
+        ));
+    }
     let pairs = touching_pairs(setup);
     let mut declared = Vec::new();
     // A rolling spring exists in YADE only in CohFrictMat's law (ENGINES.md §4), so a scene

@@ -1,0 +1,151 @@
+//! The specimen box and its stages (issue 7, core side): moving walls, the servo law, the
+//! measurements, and the energy the walls feed in.
+
+use crossdem::run::{run_core, RunOptions};
+use crossdem::scene;
+use std::path::Path;
+
+const BOX: &str = r#"
+version = 1
+name = "squeeze"
+
+[time]
+dt = 1e-5
+duration = 1.0
+
+[[materials]]
+name = "grain"
+density = 2600.0
+
+[[materials]]
+name = "wall"
+
+[[contacts]]
+between = ["grain", "wall"]
+normal = { model = "linear", kn = 1e7 }
+# Damped, so that the servo test can come to rest; the energy test books the dissipation.
+damping = { model = "ratio", zeta = 0.2 }
+
+[[spheres]]
+name = "ball"
+material = "grain"
+radius = 0.5
+position = [0.5, 0.5, 0.5]
+
+[[planes]]
+name = "left"
+material = "wall"
+point = [0.0, 0.0, 0.0]
+normal = [1.0, 0.0, 0.0]
+
+[[planes]]
+name = "right"
+material = "wall"
+point = [1.0, 0.0, 0.0]
+normal = [-1.0, 0.0, 0.0]
+
+[[planes]]
+name = "front"
+material = "wall"
+point = [0.0, 0.0, 0.0]
+normal = [0.0, 1.0, 0.0]
+
+[[planes]]
+name = "back"
+material = "wall"
+point = [0.0, 1.0, 0.0]
+normal = [0.0, -1.0, 0.0]
+
+[[planes]]
+name = "bottom"
+material = "wall"
+point = [0.0, 0.0, 0.0]
+normal = [0.0, 0.0, 1.0]
+
+[[planes]]
+name = "top"
+material = "wall"
+point = [0.0, 0.0, 1.0]
+normal = [0.0, 0.0, -1.0]
+
+[specimen]
+x = ["left", "right"]
+y = ["front", "back"]
+z = ["bottom", "top"]
+
+[servo]
+gain = 0.1
+max_speed = 0.1
+
+[output]
+every = 100
+track = [{ body = "ball", fields = ["z", "vz"] }]
+"#;
+
+fn setup(stages: &str) -> scene::Setup {
+    let text = format!("{BOX}\n{stages}");
+    scene::parse(&text, Path::new("squeeze.toml")).unwrap()
+}
+
+fn last(t: &crossdem::trace::Trace, k: &str) -> f64 {
+    *t.get(k).unwrap().last().unwrap()
+}
+
+/// A sphere squeezed between a wall moving in at 0.1 m/s and a fixed one: the work the wall
+/// does, booked by the trapezoid, is what the sphere stores (elastic + kinetic) or its dashpots
+/// dissipate, to the integrator's O(dt²).
+#[test]
+fn a_moving_wall_feeds_in_the_energy_the_sphere_stores() {
+    let s = setup(
+        r#"
+[[stages]]
+name = "squeeze"
+walls = { top = { velocity = 0.1 } }
+until = { axial_strain = 0.002, max_time = 1.0 }
+"#,
+    );
+    let (t, summary) = run_core(&s, &RunOptions::default()).unwrap();
+    let work = last(&t, "e_wall_work");
+    let total = last(&t, "e_total");
+    let eps = last(&t, "eps11");
+    eprintln!(
+        "W = {work:.6} J, e_total = {total:.3e} J, ε11 = {eps:.6}, stages {:?}",
+        summary.run.stages
+    );
+    assert!(summary.run.stages[0].converged);
+    // 2 mm of travel (eps11 ≥ 0.002 of a 1 m box), stopped on the first step past it.
+    assert!((0.002..0.002 + 1e-5).contains(&eps), "{eps}");
+    assert!(work > 0.0);
+    assert!(total.abs() < 1e-6 * work, "e_total {total:e} vs W {work:e}");
+}
+
+/// Servo-controlled, the top wall comes to rest where the sphere pushes back with the target
+/// stress, and the (damped) sphere at rest between the z walls carries the same stress on both:
+/// the mean wall stress is the target and the Love–Weber stress of its contacts agrees.
+#[test]
+fn the_servo_settles_the_wall_on_its_target_stress() {
+    let s = setup(
+        r#"
+[[stages]]
+name = "load"
+walls = { top = { stress = 2e4 } }
+until = { stress_tolerance = 1e-4, mean_speed_below = 1e-5, max_time = 1.0 }
+"#,
+    );
+    let (t, summary) = run_core(&s, &RunOptions::default()).unwrap();
+    let sz = last(&t, "sigma_zz");
+    eprintln!(
+        "σ_zz = {sz:.3} Pa (target 2e4), top at ε = {:.6}, Love–Weber {:.3} Pa, stages {:?}",
+        last(&t, "eps11"),
+        last(&t, "lw_zz"),
+        summary.run.stages
+    );
+    assert!(summary.run.stages[0].converged, "{:?}", summary.run.stages);
+    assert!((sz - 2e4).abs() <= 1e-4 * 2e4, "{sz}");
+    // The ball sits at rest between the two z walls: its contact stresses are the walls'
+    // (the box volume here is what both divide by).
+    let lw = last(&t, "lw_zz");
+    // At rest the sphere's two forces are equal and opposite, so the identity is exact up to
+    // the servo's residual speed (mean speed below 1e-5 m/s).
+    assert!((lw - sz).abs() < 1e-6 * sz, "Love–Weber {lw} vs walls {sz}");
+}

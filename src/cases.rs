@@ -9,6 +9,8 @@ pub struct Case {
     pub name: &'static str,
     pub file: &'static str,
     pub text: &'static str,
+    /// Too long for a default `verify` or CI: run by `verify --full` (and the benchmarks).
+    pub full: bool,
 }
 
 pub const CANONICAL: &[Case] = &[
@@ -16,43 +18,72 @@ pub const CANONICAL: &[Case] = &[
         name: "stack9",
         file: "cases/stack9.toml",
         text: include_str!("../cases/stack9.toml"),
+        full: false,
     },
     Case {
         name: "drop-elastic",
         file: "cases/drop-elastic.toml",
         text: include_str!("../cases/drop-elastic.toml"),
+        full: false,
     },
     Case {
         name: "drop-damped",
         file: "cases/drop-damped.toml",
         text: include_str!("../cases/drop-damped.toml"),
+        full: false,
     },
     Case {
         name: "oblique-slide",
         file: "cases/oblique-slide.toml",
         text: include_str!("../cases/oblique-slide.toml"),
+        full: false,
     },
     Case {
         name: "oblique-stick",
         file: "cases/oblique-stick.toml",
         text: include_str!("../cases/oblique-stick.toml"),
+        full: false,
     },
     Case {
         name: "oblique-sweep",
         file: "cases/oblique-sweep.toml",
         text: include_str!("../cases/oblique-sweep.toml"),
+        full: false,
     },
     Case {
         name: "rolling-plane",
         file: "cases/rolling-plane.toml",
         text: include_str!("../cases/rolling-plane.toml"),
+        full: false,
     },
     Case {
         name: "rolling-pair",
         file: "cases/rolling-pair.toml",
         text: include_str!("../cases/rolling-pair.toml"),
+        full: false,
+    },
+    Case {
+        name: "biaxial-small",
+        file: "cases/biaxial-small.toml",
+        text: include_str!("../cases/biaxial-small.toml"),
+        full: false,
+    },
+    Case {
+        name: "biaxial",
+        file: "cases/biaxial.toml",
+        text: include_str!("../cases/biaxial.toml"),
+        full: true,
     },
 ];
+
+/// The cases a plain `verify` runs, or with `full` every one.
+pub fn default_names(full: bool) -> Vec<String> {
+    CANONICAL
+        .iter()
+        .filter(|c| full || !c.full)
+        .map(|c| c.name.to_string())
+        .collect()
+}
 
 pub fn find(name: &str) -> Option<&'static Case> {
     CANONICAL.iter().find(|c| c.name == name)

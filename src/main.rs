@@ -140,6 +140,9 @@ enum Command {
         /// Engines to include (default: all): crossdem,yade,liggghts,analytic.
         #[arg(long, value_delimiter = ',')]
         engines: Vec<String>,
+        /// Include the long cases (the full 6,750-sphere biaxial specimen).
+        #[arg(long)]
+        full: bool,
     },
 }
 
@@ -365,10 +368,7 @@ fn run_cli(cli: Cli) -> Result<ExitCode, Error> {
             dir,
         } => {
             let names: Vec<String> = if cases.is_empty() {
-                crossdem::cases::CANONICAL
-                    .iter()
-                    .map(|c| c.name.to_string())
-                    .collect()
+                cases::default_names(false)
             } else {
                 cases
             };
@@ -378,6 +378,10 @@ fn run_cli(cli: Cli) -> Result<ExitCode, Error> {
                 for &engine in &engines {
                     match crossdem::reference::refresh(&setup, engine, &dir) {
                         Ok(p) => println!("{name} {}: wrote {}", engine.name(), p.display()),
+                        // A case the engine cannot express has no reference to store.
+                        Err(e @ Error::Unsupported { .. }) => {
+                            println!("{name} {}: no reference ({e})", engine.name())
+                        }
                         Err(e) => {
                             // One engine failing must not stop the others: report and go on.
                             failed += 1;
@@ -398,6 +402,7 @@ fn run_cli(cli: Cli) -> Result<ExitCode, Error> {
             threads,
             references,
             engines,
+            full,
         } => {
             let opts = RunOptions {
                 threads,
@@ -405,6 +410,11 @@ fn run_cli(cli: Cli) -> Result<ExitCode, Error> {
                 adapter: crossdem::adapters::AdapterOptions::from_env(),
             };
             let references = references.unwrap_or_else(verify::default_references);
+            let cases = if cases.is_empty() {
+                cases::default_names(full)
+            } else {
+                cases
+            };
             let report = verify::verify(&cases, &out, &opts, &references, &engines)?;
             crossdem::report::write_all(&out, &report)?;
             let checks: Vec<&verify::Check> = report.checks().collect();

@@ -117,6 +117,7 @@ pub fn summarize(trace: &Trace, spec: Option<&ResolvedSummary>, dt: f64) -> Metr
         Some(ResolvedSummary::Impact { a, b }) => impact_metrics(trace, a, b, &mut m),
         Some(ResolvedSummary::Rolling { body, .. }) => rolling_metrics(trace, body, &mut m),
         Some(ResolvedSummary::Sweep { mu, .. }) => sweep_metrics(trace, mu, &mut m),
+        Some(ResolvedSummary::Biaxial { sigma3 }) => biaxial_metrics(trace, *sigma3, &mut m),
     }
     m
 }
@@ -222,6 +223,84 @@ fn sweep_metrics(trace: &Trace, mu: &[(String, f64)], m: &mut Metrics) {
     }
     m.insert("sliding_count".into(), Some(sliding));
     m.insert("sliding_rule_max_err".into(), worst);
+}
+
+/// The compression (the last stage) of a staged box: the peak of σ1/σ3 and its strain, the mean
+/// ratio over 10–15 % strain (where the paper's curve has softened), the void ratio at the
+/// stage's start, its minimum and that strain, and at the end; how far σ3 strays from its target
+/// once the compression is under way (ε11 > 1 %); and Love–Weber against the wall stresses at
+/// the end of the stage before (the consolidated, quasi-static state).
+fn biaxial_metrics(trace: &Trace, sigma3: f64, m: &mut Metrics) {
+    let col = |n: &str| trace.get(n);
+    let (Some(stage), Some(eps), Some(ratio), Some(e), Some(sx), Some(sz), Some(lx), Some(lz)) = (
+        col("stage"),
+        col("eps11"),
+        col("stress_ratio"),
+        col("void_ratio"),
+        col("sigma_xx"),
+        col("sigma_zz"),
+        col("lw_xx"),
+        col("lw_zz"),
+    ) else {
+        return;
+    };
+    let Some(&done) = stage.last() else { return };
+    // Rows of the last stage: the final row has the index of the stage after it.
+    let last = done - 1.0;
+    let rows: Vec<usize> = (0..stage.len())
+        .filter(|&k| stage[k] == last || (k + 1 == stage.len() && stage[k] == done))
+        .collect();
+    let Some(&first) = rows.first() else { return };
+    let peak = rows
+        .iter()
+        .copied()
+        .filter(|&k| ratio[k].is_finite())
+        .max_by(|&a, &b| ratio[a].total_cmp(&ratio[b]));
+    m.insert("peak_ratio".into(), peak.map(|k| ratio[k]));
+    m.insert("strain_at_peak".into(), peak.map(|k| eps[k]));
+    let late: Vec<f64> = rows
+        .iter()
+        .filter(|&&k| (0.10..=0.15).contains(&eps[k]))
+        .map(|&k| ratio[k])
+        .collect();
+    m.insert(
+        "mean_ratio_10_15".into(),
+        (!late.is_empty()).then(|| late.iter().sum::<f64>() / late.len() as f64),
+    );
+    let emin = rows.iter().copied().min_by(|&a, &b| e[a].total_cmp(&e[b]));
+    m.insert("e_start".into(), Some(e[first]));
+    m.insert("e_min".into(), emin.map(|k| e[k]));
+    m.insert("strain_at_e_min".into(), emin.map(|k| eps[k]));
+    m.insert("e_end".into(), rows.last().map(|&k| e[k]));
+    // Signs of the expected path, as bounds can check them: ≤ 0 when the specimen first
+    // contracts, ≤ 0 when it dilates after its densest state, < 1 when the ratio softens.
+    m.insert("e_min_minus_e_start".into(), emin.map(|k| e[k] - e[first]));
+    m.insert(
+        "e_min_minus_e_end".into(),
+        emin.zip(rows.last()).map(|(k, &l)| e[k] - e[l]),
+    );
+    m.insert(
+        "residual_over_peak".into(),
+        peak.zip(m.get("mean_ratio_10_15").copied().flatten())
+            .map(|(k, mean)| mean / ratio[k]),
+    );
+    m.insert("strain_end".into(), rows.last().map(|&k| eps[k]));
+    let dev = rows
+        .iter()
+        .filter(|&&k| eps[k] > 0.01)
+        .map(|&k| (sx[k] - sigma3).abs() / sigma3)
+        .fold(None, |a: Option<f64>, d| Some(a.map_or(d, |a| a.max(d))));
+    m.insert("sigma3_max_dev".into(), dev);
+    // The last row of the stage before the compression.
+    let before = (first > 0).then(|| first - 1);
+    m.insert(
+        "love_weber_dev_consolidated".into(),
+        before.map(|k| {
+            ((lx[k] - sx[k]) / sx[k])
+                .abs()
+                .max(((lz[k] - sz[k]) / sz[k]).abs())
+        }),
+    );
 }
 
 fn drop_metrics(trace: &Trace, body: &str, plane: &str, r: f64, dt: f64, m: &mut Metrics) {

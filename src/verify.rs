@@ -419,10 +419,7 @@ pub fn verify(
         }
     }
     let names: Vec<String> = if names.is_empty() {
-        cases::CANONICAL
-            .iter()
-            .map(|c| c.name.to_string())
-            .collect()
+        cases::default_names(false)
     } else {
         names.to_vec()
     };

@@ -325,7 +325,11 @@ fn the_deck_says_limit_force_on_unless_the_scene_disables_the_clamp() {
     };
     for c in cases::CANONICAL {
         let setup = cases::load(c.name).unwrap();
-        let g = liggghts::generate(&setup).unwrap();
+        // Staged cases (moving walls) are refused until the deck drives walls.
+        let Ok(g) = liggghts::generate(&setup) else {
+            assert!(!setup.stages.is_empty(), "{}", c.name);
+            continue;
+        };
         assert!(!g.main().contains("limitForce off"), "{}", c.name);
         let deck = &commands(g.main());
         // The pair style and one wall fix per plane.

@@ -149,3 +149,19 @@ until = { stress_tolerance = 1e-4, mean_speed_below = 1e-5, max_time = 1.0 }
     // the servo's residual speed (mean speed below 1e-5 m/s).
     assert!((lw - sz).abs() < 1e-6 * sz, "Love–Weber {lw} vs walls {sz}");
 }
+
+/// The scaled biaxial specimen (432 spheres) completes both stages, the consolidation by its
+/// own conditions; σ1/σ3 peaks and softens; the void ratio contracts, then dilates; Love–Weber
+/// matches the walls once consolidated.
+#[test]
+fn the_scaled_biaxial_specimen_consolidates_peaks_softens_and_dilates() {
+    let s = crossdem::cases::load("biaxial-small").unwrap();
+    let (_, summary) = run_core(&s, &RunOptions::default()).unwrap();
+    let m = |k: &str| summary.metrics[k].unwrap();
+    eprintln!("{:?}\n{:#?}", summary.run.stages, summary.metrics);
+    assert!(summary.run.stages.iter().all(|st| st.converged));
+    assert!(m("strain_end") >= 0.15);
+    assert!(m("peak_ratio") > 1.5 && m("residual_over_peak") < 0.95);
+    assert!(m("e_min_minus_e_start") < 0.0 && m("e_min_minus_e_end") < 0.0);
+    assert!(m("love_weber_dev_consolidated") < 1e-3);
+}

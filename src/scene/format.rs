@@ -480,4 +480,7 @@ pub enum SummarySpec {
     /// velocity against the rigid-body impulse formula in gross sliding (needs every tracked
     /// body's vx and vz).
     Sweep { plane: String },
+    /// A box specimen loaded in stages, the last one the compression: its peak stress ratio,
+    /// softening, void-ratio path, the servo's hold on σ3 and Love–Weber against the walls.
+    Biaxial,
 }

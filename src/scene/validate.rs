@@ -97,6 +97,10 @@ pub enum ResolvedSummary {
         /// Friction coefficient of each tracked body on the plane, in track order.
         mu: Vec<(String, f64)>,
     },
+    Biaxial {
+        /// The lateral stress the last stage holds the x walls at, Pa.
+        sigma3: f64,
+    },
 }
 
 /// A validated scene.
@@ -857,6 +861,7 @@ pub(super) fn validate(f: SceneFile, path: &Path) -> Result<Setup, SceneError> {
                 plane: plane.clone(),
             })
         }
+        Some(SummarySpec::Biaxial) => None, // resolved with the stages below
         Some(SummarySpec::Sweep { plane }) => {
             let Some(p) = planes.iter().find(|p| &p.name == plane) else {
                 return Err(c.err("summary.plane", format!("no plane is named `{plane}`")));
@@ -1116,6 +1121,25 @@ pub(super) fn validate(f: SceneFile, path: &Path) -> Result<Setup, SceneError> {
             until: *u,
         });
     }
+
+    let summary = match (&f.summary, &specimen, stages.last()) {
+        (Some(SummarySpec::Biaxial), Some(sp), Some(last)) => match last.controls[sp.walls[0][0]] {
+            Some(WallControl::Stress(sigma3)) => Some(ResolvedSummary::Biaxial { sigma3 }),
+            _ => {
+                return Err(c.err(
+                    "summary.kind",
+                    "a biaxial summary needs the last stage to hold the low x wall at a stress",
+                ))
+            }
+        },
+        (Some(SummarySpec::Biaxial), _, _) => {
+            return Err(c.err(
+                "summary.kind",
+                "a biaxial summary needs a [specimen] and at least one stage",
+            ))
+        }
+        _ => summary,
+    };
 
     Ok(Setup {
         name: f.name.clone(),

@@ -231,9 +231,79 @@ fn overlay_figure(
         Some(_) => format!("{column}, first contact"),
     };
     Some(figure(
-        plot::overlay(&title, &y_desc, &cs),
+        plot::overlay(&title, "t [s]", &y_desc, &cs),
         &format!("{what}: {}", names.join(", ")),
     ))
+}
+
+/// A staged specimen's curves: σ1/σ3 and the void ratio against ε11 over the last stage (the
+/// compression), and the mean speed against cycles over the first (the consolidation).
+fn specimen_figures(c: &CaseResult) -> String {
+    // Rows of one stage of an engine's trace, as (x, y) pairs.
+    let pairs = |e: &EngineResult, x: &str, y: &str, first: bool| -> Option<Vec<(f64, f64)>> {
+        let (st, xs, ys) = (e.trace.get("stage")?, e.trace.get(x)?, e.trace.get(y)?);
+        let last = st.last()? - 1.0;
+        let keep = |k: usize| if first { st[k] == 0.0 } else { st[k] >= last };
+        let pts: Vec<(f64, f64)> = (0..st.len())
+            .filter(|&k| keep(k) && ys[k].is_finite())
+            .map(|k| (xs[k], ys[k]))
+            .collect();
+        let (px, py): (Vec<f64>, Vec<f64>) = pts.into_iter().unzip();
+        Some(plot::downsample(&px, &py, plot::MAX_POINTS))
+    };
+    let mut out = String::new();
+    for (x, y, first, title, x_desc, y_desc) in [
+        (
+            "eps11",
+            "stress_ratio",
+            false,
+            "σ1/σ3 against axial strain",
+            "ε11 [-]",
+            "σ1/σ3 [-]",
+        ),
+        (
+            "eps11",
+            "void_ratio",
+            false,
+            "void ratio against axial strain",
+            "ε11 [-]",
+            "e [-]",
+        ),
+        (
+            "t",
+            "mean_speed",
+            true,
+            "mean speed, consolidation",
+            "cycles",
+            "mean speed [m/s]",
+        ),
+    ] {
+        let curves: Vec<Curve> = c
+            .engines
+            .iter()
+            .filter_map(|e| {
+                let mut points = pairs(e, x, y, first)?;
+                if x == "t" {
+                    // Cycles are time over the engine's step.
+                    points.iter_mut().for_each(|p| p.0 /= e.summary.run.dt);
+                }
+                Some(Curve {
+                    engine: e.engine.clone(),
+                    points,
+                })
+            })
+            .filter(|k| !k.points.is_empty())
+            .collect();
+        if curves.is_empty() {
+            continue;
+        }
+        let names: Vec<&str> = curves.iter().map(|k| k.engine.as_str()).collect();
+        out.push_str(&figure(
+            plot::overlay(title, x_desc, y_desc, &curves),
+            &format!("{title}: {}", names.join(", ")),
+        ));
+    }
+    out
 }
 
 /// The |Δ| plot of a column check, or why there is none.
@@ -375,6 +445,7 @@ fn case_section(c: &CaseResult) -> String {
             traces.extend(overlay_figure(c, col, &what, Some(span)));
         }
     }
+    traces.push_str(&specimen_figures(c));
     for col in energy_columns(c) {
         traces.extend(overlay_figure(c, &col, "energy term", None));
     }

@@ -179,7 +179,7 @@ fn svg_or_message(draw: impl FnOnce(&mut String) -> PlotResult) -> String {
 }
 
 /// Engines' traces of one quantity overlaid, linear axes.
-pub fn overlay(title: &str, y_desc: &str, curves: &[Curve]) -> String {
+pub fn overlay(title: &str, x_desc: &str, y_desc: &str, curves: &[Curve]) -> String {
     let mut curves: Vec<&Curve> = curves.iter().filter(|c| !c.points.is_empty()).collect();
     curves.sort_by_key(|c| draw_rank(&c.engine));
     let owned: Vec<Curve> = curves.into_iter().cloned().collect();
@@ -202,7 +202,7 @@ pub fn overlay(title: &str, y_desc: &str, curves: &[Curve]) -> String {
             .build_cartesian_2d(x0..x1, y0..y1)?;
         chart
             .configure_mesh()
-            .x_desc("t [s]")
+            .x_desc(x_desc)
             .y_desc(y_desc)
             .x_labels(6)
             .y_labels(6)

@@ -69,9 +69,21 @@ pub const CANONICAL: &[Case] = &[
         full: false,
     },
     Case {
+        name: "biaxial-small-direct",
+        file: "cases/biaxial-small-direct.toml",
+        text: include_str!("../cases/biaxial-small-direct.toml"),
+        full: false,
+    },
+    Case {
         name: "biaxial",
         file: "cases/biaxial.toml",
         text: include_str!("../cases/biaxial.toml"),
+        full: true,
+    },
+    Case {
+        name: "biaxial-direct",
+        file: "cases/biaxial-direct.toml",
+        text: include_str!("../cases/biaxial-direct.toml"),
         full: true,
     },
 ];

@@ -83,9 +83,13 @@ fn extremum(t: &[f64], y: &[f64], i: usize, lo: usize, hi: usize) -> (f64, f64) 
     }
 }
 
-fn max_rel_dev(e: &[f64]) -> Option<f64> {
+/// Largest departure of the energy total from its start, relative to the initial energy or, when
+/// moving walls feed energy in (a specimen that starts at rest has E0 = 0), to the most work
+/// they have done, whichever is larger.
+fn max_rel_dev(e: &[f64], wall_work: Option<&[f64]>) -> Option<f64> {
     let e0 = *e.first()?;
-    let scale = e0.abs().max(f64::MIN_POSITIVE);
+    let fed = wall_work.map_or(0.0, |w| w.iter().fold(0.0, |m: f64, x| m.max(x.abs())));
+    let scale = e0.abs().max(fed).max(f64::MIN_POSITIVE);
     Some(e.iter().map(|x| (x - e0).abs()).fold(0.0, f64::max) / scale)
 }
 
@@ -96,7 +100,10 @@ fn lerp_at(t: &[f64], y: &[f64], i: usize, j: usize, at: f64) -> f64 {
 pub fn summarize(trace: &Trace, spec: Option<&ResolvedSummary>, dt: f64) -> Metrics {
     let mut m = Metrics::new();
     if let Some(e) = trace.get("e_total") {
-        m.insert("energy_max_rel_dev".into(), max_rel_dev(e));
+        m.insert(
+            "energy_max_rel_dev".into(),
+            max_rel_dev(e, trace.get("e_wall_work")),
+        );
     }
     match spec {
         None => {}

@@ -69,6 +69,18 @@ pub const CANONICAL: &[Case] = &[
         full: false,
     },
     Case {
+        name: "biaxial-small-seed2",
+        file: "cases/biaxial-small-seed2.toml",
+        text: include_str!("../cases/biaxial-small-seed2.toml"),
+        full: false,
+    },
+    Case {
+        name: "biaxial-small-seed3",
+        file: "cases/biaxial-small-seed3.toml",
+        text: include_str!("../cases/biaxial-small-seed3.toml"),
+        full: false,
+    },
+    Case {
         name: "biaxial-small-direct",
         file: "cases/biaxial-small-direct.toml",
         text: include_str!("../cases/biaxial-small-direct.toml"),

@@ -6,6 +6,7 @@
 
 pub mod adapters;
 pub mod analytic;
+pub mod bench;
 pub mod cases;
 pub mod compare;
 pub mod dem;

@@ -144,6 +144,22 @@ enum Command {
         #[arg(long)]
         full: bool,
     },
+    /// Time one scene's first steps in the core (1 and 2 threads), LIGGGHTS (1 and 2 MPI
+    /// ranks) and YADE (1 and 2 threads) in one run; print particle-steps/s and the ratios.
+    Bench {
+        /// Case name or path to a .toml scene.
+        #[arg(default_value = "biaxial")]
+        case: String,
+        /// Steps every configuration runs.
+        #[arg(long, default_value_t = 10000)]
+        steps: u64,
+        /// Engines to include (default: all): crossdem,liggghts,yade.
+        #[arg(long, value_delimiter = ',', default_values_t = ["crossdem".to_string(), "liggghts".to_string(), "yade".to_string()])]
+        engines: Vec<String>,
+        /// Wall-clock limit of one external run, s.
+        #[arg(long, default_value_t = 3600)]
+        timeout: u64,
+    },
 }
 
 fn main() -> ExitCode {
@@ -356,6 +372,29 @@ fn run_cli(cli: Cli) -> Result<ExitCode, Error> {
             for path in crossdem::adapters::regenerate_committed(std::path::Path::new("."))? {
                 println!("wrote {}", path.display());
             }
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Bench {
+            case,
+            steps,
+            engines,
+            timeout,
+        } => {
+            if steps == 0 {
+                return Err(Error::Usage("--steps: must be at least 1".into()));
+            }
+            if let Some(e) = engines
+                .iter()
+                .find(|e| !["crossdem", "liggghts", "yade"].contains(&e.as_str()))
+            {
+                return Err(Error::Usage(format!(
+                    "--engines: unknown engine `{e}`; choose from crossdem, liggghts, yade"
+                )));
+            }
+            let setup = crossdem::bench::setup_for(&case, steps)?;
+            let rows =
+                crossdem::bench::bench(&setup, &engines, std::time::Duration::from_secs(timeout));
+            print!("{}", crossdem::bench::table(&setup, &rows));
             Ok(ExitCode::SUCCESS)
         }
         Command::Doctor => {

@@ -219,7 +219,12 @@ fn record(
     row.push(w.contact_count() as f64);
     if let Some(SpecimenRow { m, strain, stage }) = sp {
         row.extend_from_slice(&m.sigma);
-        row.push(m.sigma[2] / m.sigma[0]);
+        // 0 while σ3 is (no wall touched yet), as the LIGGGHTS deck must write it.
+        row.push(if m.sigma[0] == 0.0 {
+            0.0
+        } else {
+            m.sigma[2] / m.sigma[0]
+        });
         row.push(strain);
         row.extend_from_slice(&m.extents);
         row.extend([m.void_ratio, m.mean_speed, m.coordination]);
@@ -311,22 +316,22 @@ pub fn run_core(setup: &Setup, opts: &RunOptions) -> Result<(Trace, Summary)> {
             .map(|s| 4.0 / 3.0 * std::f64::consts::PI * s.radius.powi(3))
             .sum();
         let mut ctl = specimen::Controller::new(setup, &w);
-        // Stages need the wall stresses and the mean speed every step; the Love–Weber sum is
-        // added at output rows only.
-        let mut specimen_row = |w: &mut World| {
+        // The servo needs the wall stresses every step; the stage checks, the mean speed and
+        // the Love–Weber sum only at output rows.
+        let mut specimen_row = |w: &mut World, out: bool| {
             let sp = setup.specimen.as_ref()?;
-            let m = specimen::measure(w, sp, solid);
+            let m = out.then(|| specimen::measure(w, sp, solid));
             let (strain, stage) = match ctl.as_mut() {
                 Some(c) => {
-                    c.update(setup, w, &m);
+                    c.update(setup, w, m.map(|m| m.mean_speed));
                     (c.axial_strain(w, sp), c.stage)
                 }
                 None => (0.0, 0),
             };
-            Some((m, strain, stage))
+            m.map(|m| (m, strain, stage))
         };
         let staged = !setup.stages.is_empty();
-        let mut s0 = specimen_row(&mut w);
+        let mut s0 = specimen_row(&mut w, true);
         let r0 = as_row(&w, &mut s0);
         record(setup, &ecols, &mut w, r0, &mut trace);
         let every = setup.output_every as u64;
@@ -337,12 +342,13 @@ pub fn run_core(setup: &Setup, opts: &RunOptions) -> Result<(Trace, Summary)> {
             n += 1;
             let out = n % every == 0 || n == setup.steps;
             let mut s = if staged || out {
-                specimen_row(&mut w)
+                specimen_row(&mut w, out)
             } else {
                 None
             };
+            // Stages end only at output rows, so `done` comes with a row.
             done = staged && s.as_ref().is_some_and(|s| s.2 >= setup.stages.len());
-            if out || done {
+            if out {
                 let r = as_row(&w, &mut s);
                 record(setup, &ecols, &mut w, r, &mut trace);
             }
@@ -494,9 +500,17 @@ pub fn run(setup: &Setup, engine: Engine, opts: &RunOptions) -> Result<Outcome> 
                 .filter(|_| engine == Engine::Liggghts)
                 .unwrap_or(1);
             let metrics = summarize(&ext.trace, setup.summary.as_ref(), setup.dt);
+            // A staged run ends with its stages: its steps are its trace's.
+            let steps = ext
+                .trace
+                .get("t")
+                .and_then(|t| t.last().copied())
+                .map_or(setup.steps, |t| (t / setup.dt).round() as u64);
+            let mut info = run_info_steps(setup, engine.name(), threads, wall, steps);
+            info.stages = specimen::stage_ends_of_trace(setup, &ext.trace);
             let summary = Summary {
                 schema: SCHEMA.into(),
-                run: run_info(setup, engine.name(), threads, wall),
+                run: info,
                 metrics,
                 exact: Default::default(),
             };

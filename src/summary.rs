@@ -239,18 +239,18 @@ fn sweep_metrics(trace: &Trace, mu: &[(String, f64)], m: &mut Metrics) {
 /// the end of the stage before (the consolidated, quasi-static state).
 fn biaxial_metrics(trace: &Trace, sigma3: f64, m: &mut Metrics) {
     let col = |n: &str| trace.get(n);
-    let (Some(stage), Some(eps), Some(ratio), Some(e), Some(sx), Some(sz), Some(lx), Some(lz)) = (
+    let (Some(stage), Some(eps), Some(ratio), Some(e), Some(sx), Some(sz)) = (
         col("stage"),
         col("eps11"),
         col("stress_ratio"),
         col("void_ratio"),
         col("sigma_xx"),
         col("sigma_zz"),
-        col("lw_xx"),
-        col("lw_zz"),
     ) else {
         return;
     };
+    // The engines' traces have no Love–Weber columns.
+    let lw = col("lw_xx").zip(col("lw_zz"));
     let Some(&done) = stage.last() else { return };
     // Rows of the last stage: the final row has the index of the stage after it.
     let last = done - 1.0;
@@ -300,14 +300,16 @@ fn biaxial_metrics(trace: &Trace, sigma3: f64, m: &mut Metrics) {
     m.insert("sigma3_max_dev".into(), dev);
     // The last row of the stage before the compression.
     let before = (first > 0).then(|| first - 1);
-    m.insert(
-        "love_weber_dev_consolidated".into(),
-        before.map(|k| {
-            ((lx[k] - sx[k]) / sx[k])
-                .abs()
-                .max(((lz[k] - sz[k]) / sz[k]).abs())
-        }),
-    );
+    if let Some((lx, lz)) = lw {
+        m.insert(
+            "love_weber_dev_consolidated".into(),
+            before.map(|k| {
+                ((lx[k] - sx[k]) / sx[k])
+                    .abs()
+                    .max(((lz[k] - sz[k]) / sz[k]).abs())
+            }),
+        );
+    }
 }
 
 fn drop_metrics(trace: &Trace, body: &str, plane: &str, r: f64, dt: f64, m: &mut Metrics) {

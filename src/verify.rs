@@ -456,8 +456,97 @@ pub fn verify(
     for r in results {
         report.cases.push(r?);
     }
+    ensemble_checks(&mut report);
     let checks: Vec<&Check> = report.checks().collect();
     let json = serde_json::to_string_pretty(&checks).expect("checks serialise");
     crate::trace::write_atomic(&out.join("verify.json"), format!("{json}\n").as_bytes())?;
     Ok(report)
+}
+
+/// Mean and sample standard deviation.
+fn mean_sd(v: &[f64]) -> (f64, f64) {
+    let n = v.len() as f64;
+    let m = v.iter().sum::<f64>() / n;
+    let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
+    (m, var.sqrt())
+}
+
+/// The checks of every case that declares an `[ensemble]` whose members all ran: per engine
+/// and metric, the mean over the members against the core's mean (see
+/// [`crate::scene::format::EnsembleSpec`]). Appended to the declaring case.
+fn ensemble_checks(report: &mut VerifyReport) {
+    let mut added: Vec<(usize, Check)> = Vec::new();
+    for (ci, case) in report.cases.iter().enumerate() {
+        let Ok(setup) = cases::load(&case.case) else {
+            continue;
+        };
+        let Some(en) = &setup.file.ensemble else {
+            continue;
+        };
+        let members: Vec<&CaseResult> = en
+            .members
+            .iter()
+            .filter_map(|m| report.cases.iter().find(|c| &c.case == m))
+            .collect();
+        if members.len() != en.members.len() {
+            continue; // not all seeds were asked for
+        }
+        let values = |engine: &str, metric: &str| -> Option<(Vec<f64>, String)> {
+            let mut v = Vec::new();
+            let mut sources = Vec::new();
+            for m in &members {
+                let e = m.engines.iter().find(|e| e.engine == engine)?;
+                v.push(e.summary.metrics.get(metric).copied().flatten()?);
+                sources.push(e.source.clone());
+            }
+            sources.dedup();
+            Some((v, sources.join("; ")))
+        };
+        for against in &en.against {
+            for metric in &en.metrics {
+                let mut c = Check {
+                    case: case.case.clone(),
+                    metric: format!("{metric}, mean of {} seeds", members.len()),
+                    pair: format!("{against} vs crossdem"),
+                    source: "live".into(),
+                    value: None,
+                    reference: None,
+                    difference: None,
+                    tolerance: String::new(),
+                    pass: false,
+                    first_exceeded_at: None,
+                    expected_disagreement: false,
+                    reason: en.reason.clone(),
+                };
+                match (values(against, metric), values("crossdem", metric)) {
+                    (Some((a, src)), Some((b, _))) => {
+                        let n = a.len() as f64;
+                        let (ma, sa) = mean_sd(&a);
+                        let (mb, sb) = mean_sd(&b);
+                        let pooled = ((sa * sa + sb * sb) / 2.0).sqrt();
+                        let bound =
+                            (en.sigmas * pooled * (2.0 / n).sqrt()).max(en.floor_rel * mb.abs());
+                        c.source = src;
+                        c.value = Some(ma);
+                        c.reference = Some(mb);
+                        c.difference = Some((ma - mb).abs());
+                        c.tolerance = format!(
+                            "|Δ mean| ≤ {bound:.3e} = max({}·s_p·√(2/{n}), {}·|mean|), s_p = {pooled:.3e}",
+                            en.sigmas, en.floor_rel
+                        );
+                        c.pass = (ma - mb).abs() <= bound;
+                    }
+                    _ => {
+                        c.source = format!(
+                            "error: {against} or crossdem has no {metric} for every member"
+                        );
+                    }
+                }
+                added.push((ci, c));
+            }
+        }
+    }
+    for (ci, c) in added {
+        report.cases[ci].checks.push(c);
+    }
 }

@@ -32,6 +32,41 @@ pub fn conventions_of(engine: crate::run::Engine, scene: Conventions) -> Option<
     }
 }
 
+/// Trace columns a staged specimen's script and deck do not produce, and why.
+pub const STAGED_OMITTED_WHY: &str = "a staged specimen's script and deck report the wall \
+    forces, the specimen's measures and the kinetic energies; not the contact count, the \
+    elastic energies or the Love–Weber stress (no per-contact output), nor the dashpots' and \
+    the walls' work, which LIGGGHTS-PUBLIC 3.8.0 does not integrate";
+
+/// The core columns of a staged specimen that YADE and LIGGGHTS write: time, plane forces, the
+/// specimen's measures but the Love–Weber stress, the kinetic energies.
+pub fn staged_columns(setup: &Setup) -> Vec<(String, String)> {
+    crate::run::columns(setup)
+        .into_iter()
+        .filter(|(n, _)| {
+            n == "t"
+                || n.ends_with(".fn")
+                || matches!(
+                    n.as_str(),
+                    "sigma_xx"
+                        | "sigma_yy"
+                        | "sigma_zz"
+                        | "stress_ratio"
+                        | "eps11"
+                        | "box_x"
+                        | "box_y"
+                        | "box_z"
+                        | "void_ratio"
+                        | "mean_speed"
+                        | "coordination"
+                        | "stage"
+                        | "e_kin_trans"
+                        | "e_kin_rot"
+                )
+        })
+        .collect()
+}
+
 /// Default wall-clock limit of one external run.
 pub const DEFAULT_TIMEOUT: Duration = Duration::from_secs(600);
 
@@ -76,6 +111,8 @@ pub struct AdapterOptions {
     pub precision: yade::Precision,
     /// LIGGGHTS: run under `mpirun -np N`.
     pub mpi: Option<usize>,
+    /// YADE: OpenMP threads (default 1; `crossdem bench` asks for 2).
+    pub yade_threads: Option<usize>,
     /// YADE: use this interpreter and module directory instead of locating them (tests point
     /// these at missing or broken installations). The CLI fills them from
     /// `CROSSDEM_YADE_PYTHON` and `CROSSDEM_YADE_MODULES`.

@@ -3,7 +3,10 @@
 //! walls (prescribed speed, or the servo law of [`crate::scene::format::ServoSpec`]).
 //!
 //! The controller runs between steps: it reads the forces of t_n and sets each wall's speed for
-//! the step to t_{n+1}, so the walls move like the spheres' positions, once per step.
+//! the step to t_{n+1}, so the walls move like the spheres' positions, once per step. A stage's
+//! end conditions (and its `max_time`) are checked only at output rows, every `output.every`
+//! steps: that is where the YADE script and the LIGGGHTS deck can check them too (LIGGGHTS ends a
+//! stage between two `run` chunks), so the three engines switch stages on the same step.
 
 use super::World;
 use crate::dem::model::Damping;
@@ -76,6 +79,58 @@ pub fn stage_ends(c: &Option<Controller>) -> Vec<crate::summary::StageEnd> {
         .collect()
 }
 
+/// Per plane, N per (m/s) of wall speed: the force one of its contacts answers the wall's own
+/// motion with over one step, the spring k_n·v·dt plus the dashpot c_n·v, the stiffest over the
+/// spheres that can touch it. The adapters write these numbers into the script and the deck, so
+/// the three engines run the same servo law.
+pub fn plane_responses(setup: &Setup) -> Vec<f64> {
+    setup
+        .planes
+        .iter()
+        .map(|p| {
+            setup
+                .spheres
+                .iter()
+                .filter_map(|s| {
+                    let r = setup.rule(s.material, p.material)?;
+                    let cn = match r.damping {
+                        Damping::None => 0.0,
+                        Damping::Ratio { zeta } => 2.0 * zeta * (s.mass * r.kn).sqrt(),
+                        Damping::Absolute { cn } => cn,
+                    };
+                    Some(r.kn * setup.dt + cn)
+                })
+                .fold(0.0, f64::max)
+        })
+        .collect()
+}
+
+/// How each stage ended, read from a trace's `stage` column (an engine's run): a stage ends at
+/// the first row with a later index. Whether its conditions held is inferred: it ended before
+/// its `max_time` was up.
+pub fn stage_ends_of_trace(
+    setup: &Setup,
+    trace: &crate::trace::Trace,
+) -> Vec<crate::summary::StageEnd> {
+    let (Some(t), Some(stage)) = (trace.get("t"), trace.get("stage")) else {
+        return Vec::new();
+    };
+    let mut out = Vec::new();
+    let mut start = 0.0;
+    for (k, st) in setup.stages.iter().enumerate() {
+        let Some(i) = stage.iter().position(|&s| s > k as f64) else {
+            break;
+        };
+        out.push(crate::summary::StageEnd {
+            name: st.name.clone(),
+            t: t[i],
+            converged: t[i] - start < st.until.max_time * (1.0 - 1e-12),
+        });
+        start = t[i];
+    }
+    out
+}
+
 /// Runs the stages: wall speeds, end conditions, strain origin.
 #[derive(Debug, Clone)]
 pub struct Controller {
@@ -97,32 +152,11 @@ impl Controller {
         if setup.stages.is_empty() {
             return None;
         }
-        // The force a wall's contact answers its own motion with over one step: the spring
-        // k_n·v·dt plus the dashpot c_n·v, the stiffest over the spheres that can touch it.
-        let plane_response = setup
-            .planes
-            .iter()
-            .map(|p| {
-                setup
-                    .spheres
-                    .iter()
-                    .filter_map(|s| {
-                        let r = setup.rule(s.material, p.material)?;
-                        let cn = match r.damping {
-                            Damping::None => 0.0,
-                            Damping::Ratio { zeta } => 2.0 * zeta * (s.mass * r.kn).sqrt(),
-                            Damping::Absolute { cn } => cn,
-                        };
-                        Some(r.kn * setup.dt + cn)
-                    })
-                    .fold(0.0, f64::max)
-            })
-            .collect();
         let mut c = Controller {
             stage: 0,
             stage_start: 0.0,
             height0: extents(w, sp)[2],
-            plane_response,
+            plane_response: plane_responses(setup),
             ended: Vec::new(),
         };
         c.begin(setup, w);
@@ -147,9 +181,10 @@ impl Controller {
         }
     }
 
-    /// After the forces of t_n: ends the stage if its conditions hold (or its time is up), then
-    /// sets every plane's speed for the next step.
-    pub fn update(&mut self, setup: &Setup, w: &mut World, m: &Measures) {
+    /// After the forces of t_n: at a check (an output row, with the mean speed of `check`) ends
+    /// the stage if its conditions hold or its time is up; then sets every plane's speed for
+    /// the next step.
+    pub fn update(&mut self, setup: &Setup, w: &mut World, check: Option<f64>) {
         let sp = setup
             .specimen
             .as_ref()
@@ -174,15 +209,18 @@ impl Controller {
                 _ => true,
             })
         });
-        let speed_ok = u.mean_speed_below.is_none_or(|v| m.mean_speed < v);
-        let strain_ok = u.axial_strain.is_none_or(|e| self.axial_strain(w, sp) >= e);
-        let elapsed = w.time() - self.stage_start;
-        let met = stress_ok && speed_ok && strain_ok;
-        if met || elapsed >= u.max_time {
-            self.ended.push((st.name.clone(), w.time(), met));
-            self.stage += 1;
-            self.begin(setup, w);
-            return self.update(setup, w, m);
+        if let Some(mean_speed) = check {
+            let speed_ok = u.mean_speed_below.is_none_or(|v| mean_speed < v);
+            let strain_ok = u.axial_strain.is_none_or(|e| self.axial_strain(w, sp) >= e);
+            // A relative slack: elapsed time is a sum of steps, max_time a multiple of dt.
+            let elapsed = w.time() - self.stage_start;
+            let met = stress_ok && speed_ok && strain_ok;
+            if met || elapsed >= u.max_time * (1.0 - 1e-12) {
+                self.ended.push((st.name.clone(), w.time(), met));
+                self.stage += 1;
+                self.begin(setup, w);
+                return self.update(setup, w, check);
+            }
         }
         let e = extents(w, sp);
         let servo = setup.servo.as_ref();

@@ -60,6 +60,9 @@ pub struct SceneFile {
     /// The servo law of stress-controlled walls.
     #[serde(default)]
     pub servo: Option<ServoSpec>,
+    /// Seed members whose summaries `verify` averages per engine and compares (chaotic cases).
+    #[serde(default)]
+    pub ensemble: Option<EnsembleSpec>,
     /// Loading stages, run in order; without any, every plane stays where it is for
     /// `time.duration`. With stages, `time.duration` caps the whole run.
     #[serde(default)]
@@ -88,6 +91,34 @@ pub struct ServoSpec {
     pub gain: f64,
     /// Largest wall speed, m/s.
     pub max_speed: f64,
+}
+
+/// An ensemble over seeds: `verify` takes each engine's mean of every metric over the member
+/// cases and compares it with the core's mean, within
+/// max(`sigmas`·s_p·√(2/n), `floor_rel`·|core mean|), s_p the pooled sample standard deviation
+/// of the two engines' n members: a two-sample test that two sets of chaotic runs are draws of
+/// one distribution, never tighter than `floor_rel`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EnsembleSpec {
+    /// Canonical case names, this one included, differing only in their seed.
+    pub members: Vec<String>,
+    /// Summary metrics compared.
+    pub metrics: Vec<String>,
+    /// Engines compared with the core: `yade`, `liggghts`.
+    pub against: Vec<String>,
+    #[serde(default = "three")]
+    pub sigmas: f64,
+    #[serde(default = "five_percent")]
+    pub floor_rel: f64,
+    pub reason: String,
+}
+
+fn three() -> f64 {
+    3.0
+}
+fn five_percent() -> f64 {
+    0.05
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

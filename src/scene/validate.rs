@@ -1033,6 +1033,43 @@ pub(super) fn validate(f: SceneFile, path: &Path) -> Result<Setup, SceneError> {
             Some(Specimen { walls })
         }
     };
+    if let Some(en) = &f.ensemble {
+        if en.members.len() < 3 || !en.members.contains(&f.name) {
+            return Err(c.err(
+                "ensemble.members",
+                format!(
+                    "an ensemble needs at least 3 member cases, this one (`{}`) among them; got {}",
+                    f.name,
+                    en.members.len()
+                ),
+            ));
+        }
+        if en.metrics.is_empty() {
+            return Err(c.err("ensemble.metrics", "name at least one summary metric"));
+        }
+        if let Some(e) = en
+            .against
+            .iter()
+            .find(|e| !["yade", "liggghts"].contains(&e.as_str()))
+        {
+            return Err(c.err(
+                "ensemble.against",
+                format!("unknown engine `{e}`; allowed: yade, liggghts"),
+            ));
+        }
+        if !(en.sigmas > 0.0 && en.sigmas.is_finite()) {
+            return Err(c.err(
+                "ensemble.sigmas",
+                format!("must be a finite number > 0, got {}", en.sigmas),
+            ));
+        }
+        if !(0.0..1.0).contains(&en.floor_rel) {
+            return Err(c.err(
+                "ensemble.floor_rel",
+                format!("must be in [0, 1), got {}", en.floor_rel),
+            ));
+        }
+    }
     if let Some(sv) = &f.servo {
         if !(sv.gain > 0.0 && sv.gain <= 1.0) {
             return Err(c.err(

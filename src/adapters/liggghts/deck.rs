@@ -79,6 +79,8 @@ pub enum Quantity {
     WallForce(usize),
     /// Number of spheres with δ > 0 against the wall.
     WallContacts(usize),
+    /// A core column, by index, computed whole by the deck (staged specimens).
+    Direct(usize),
     /// Σ ½·k_n·δ² against the wall.
     WallElastic(usize),
     KinTrans,
@@ -106,6 +108,8 @@ pub struct Plan {
     pub rolling: bool,
     pub every: usize,
     pub steps: u64,
+    /// Loading stages: mesh walls and `run` chunks (see [`super::staged`]).
+    pub staged: bool,
 }
 
 fn unsupported(setup: &Setup, why: impl Into<String>) -> Error {
@@ -157,11 +161,11 @@ pub fn plan(setup: &Setup) -> Result<Plan> {
             "the scene has no spheres; a LIGGGHTS deck needs at least one atom",
         ));
     }
-    if !setup.stages.is_empty() {
+    let staged = !setup.stages.is_empty();
+    if staged && setup.spheres.iter().any(|s| s.fixed) {
         return Err(unsupported(
             setup,
-            "the scene has loading stages (moving, servo-controlled walls); the LIGGGHTS deck \
-             does not drive walls yet",
+            "fixed spheres in a staged scene: the staged deck integrates every atom",
         ));
     }
 
@@ -418,6 +422,14 @@ pub fn plan(setup: &Setup) -> Result<Plan> {
         });
     }
 
+    if staged && walls.iter().any(|w| w.limit_force != walls[0].limit_force) {
+        return Err(unsupported(
+            setup,
+            "planes with and without the no-tension clamp in a staged scene: LIGGGHTS allows one \
+             mesh wall fix, with one limitForce setting",
+        ));
+    }
+
     // Conventions.
     if has_tangential && setup.conventions.tangential_history == HistoryUpdate::Rotate {
         declared.push(
@@ -524,6 +536,23 @@ pub fn plan(setup: &Setup) -> Result<Plan> {
             why.join("; ")
         ));
     }
+    if staged {
+        omitted = core_cols
+            .iter()
+            .map(|c| c.0.clone())
+            .filter(|n| {
+                !crate::adapters::staged_columns(setup)
+                    .iter()
+                    .any(|k| k.0 == *n)
+            })
+            .collect();
+        declared.retain(|d| !d.starts_with("the LIGGGHTS trace has no"));
+        declared.push(format!(
+            "the LIGGGHTS trace has no {} column: {}",
+            omitted.join(", "),
+            crate::adapters::STAGED_OMITTED_WHY
+        ));
+    }
     let columns: Vec<(String, String)> = core_cols
         .iter()
         .filter(|c| !omitted.contains(&c.0))
@@ -532,27 +561,31 @@ pub fn plan(setup: &Setup) -> Result<Plan> {
 
     // Thermo columns.
     let mut thermo = vec![("step".to_string(), Quantity::Step)];
-    for t in &setup.track {
-        for f in &t.fields {
-            let col = columns
-                .iter()
-                .position(|c| c.0 == format!("{}.{}", t.name, f.name()))
-                .expect("tracked fields are core columns");
-            thermo.push((format!("v_t{col}"), Quantity::Field(col)));
+    if staged {
+        thermo = super::staged::thermo(setup, &columns);
+    } else {
+        for t in &setup.track {
+            for f in &t.fields {
+                let col = columns
+                    .iter()
+                    .position(|c| c.0 == format!("{}.{}", t.name, f.name()))
+                    .expect("tracked fields are core columns");
+                thermo.push((format!("v_t{col}"), Quantity::Field(col)));
+            }
         }
+        for w in &walls {
+            thermo.push((format!("c_f{}", w.id), Quantity::WallForce(w.plane)));
+        }
+        for w in &walls {
+            thermo.push((format!("c_n{}", w.id), Quantity::WallContacts(w.plane)));
+        }
+        for w in &walls {
+            thermo.push((format!("c_e{}", w.id), Quantity::WallElastic(w.plane)));
+        }
+        thermo.push(("c_ke".into(), Quantity::KinTrans));
+        thermo.push(("c_rot".into(), Quantity::KinRot));
+        thermo.push(("c_pe".into(), Quantity::Pot));
     }
-    for w in &walls {
-        thermo.push((format!("c_f{}", w.id), Quantity::WallForce(w.plane)));
-    }
-    for w in &walls {
-        thermo.push((format!("c_n{}", w.id), Quantity::WallContacts(w.plane)));
-    }
-    for w in &walls {
-        thermo.push((format!("c_e{}", w.id), Quantity::WallElastic(w.plane)));
-    }
-    thermo.push(("c_ke".into(), Quantity::KinTrans));
-    thermo.push(("c_rot".into(), Quantity::KinRot));
-    thermo.push(("c_pe".into(), Quantity::Pot));
 
     // Normal stiffness per type pair (also what the parser weighs dumped overlaps with).
     let nt = types.len();
@@ -570,7 +603,7 @@ pub fn plan(setup: &Setup) -> Result<Plan> {
         walls,
         kn,
         thermo,
-        pair_dump: setup.spheres.len() >= 2,
+        pair_dump: !staged && setup.spheres.len() >= 2,
         columns,
         omitted,
         declared,
@@ -578,6 +611,7 @@ pub fn plan(setup: &Setup) -> Result<Plan> {
         rolling: has_rolling,
         every: setup.output_every,
         steps: setup.steps,
+        staged,
     })
 }
 
@@ -653,7 +687,7 @@ fn describe_rule(r: &ContactRule, m_eff: Option<f64>) -> String {
     )
 }
 
-fn on_off(b: bool) -> &'static str {
+pub(super) fn on_off(b: bool) -> &'static str {
     if b {
         "on"
     } else {
@@ -725,8 +759,13 @@ pub fn render(setup: &Setup, plan: &Plan) -> Generated {
     );
     line!("#");
     line!("# Run it as crossdem does, in a directory that holds {PACKING}:");
-    line!("#   liggghts -in {DECK} -log {LOG} -screen none");
-    line!("#   mpirun -np N liggghts -in {DECK} -log {LOG} -screen none      (N MPI ranks)");
+    let screen = if plan.staged {
+        "/dev/null" // LIGGGHTS 3.8.0's STL reader segfaults without a screen
+    } else {
+        "none"
+    };
+    line!("#   liggghts -in {DECK} -log {LOG} -screen {screen}");
+    line!("#   mpirun -np N liggghts -in {DECK} -log {LOG} -screen {screen}      (N MPI ranks)");
     line!(
         "# It writes {THERMO} (one row per output step, step 0 included, at %.17g) and, with two"
     );
@@ -849,8 +888,13 @@ pub fn render(setup: &Setup, plan: &Plan) -> Generated {
     line!("units           si");
     line!("atom_style      sphere");
     line!("atom_modify     map array");
-    line!("# shrink-wrapped with the data file's box as minimum: no sphere is ever lost");
-    line!("boundary        m m m");
+    if plan.staged {
+        line!("# fixed: the data file's box holds the specimen and its overhanging wall meshes");
+        line!("boundary        f f f");
+    } else {
+        line!("# shrink-wrapped with the data file's box as minimum: no sphere is ever lost");
+        line!("boundary        m m m");
+    }
     line!("newton          off");
     line!("communicate     single vel yes");
     line!("read_data       {PACKING}");
@@ -938,6 +982,19 @@ pub fn render(setup: &Setup, plan: &Plan) -> Generated {
     );
     line!("pair_coeff      * *");
     line!("timestep        {}", num(setup.dt));
+    if plan.staged {
+        line!("");
+        gravity(setup, &mut s);
+        super::staged::render(setup, plan, &model, &mut s);
+        let mut files = vec![(DECK.into(), s), (PACKING.into(), packing(setup, plan))];
+        for w in &plan.walls {
+            files.push((super::staged::stl_name(w), super::staged::stl(setup, w)));
+        }
+        return Generated {
+            files,
+            declared: plan.declared.clone(),
+        };
+    }
     line!("");
     line!("# ---- planes: store_force before the model settings (LIGGGHTS' keyword order) ----");
     let axis = ["xplane", "yplane", "zplane"];
@@ -960,27 +1017,8 @@ pub fn render(setup: &Setup, plan: &Plan) -> Generated {
             on_off(w.limit_force)
         );
     }
+    gravity(setup, &mut s);
     let g = setup.gravity;
-    for (k, c) in ["x", "y", "z"].iter().enumerate() {
-        if g[k] != 0.0 {
-            let v: Vec<&str> = (0..3)
-                .map(|j| {
-                    if j != k {
-                        "0.0"
-                    } else if g[k] > 0.0 {
-                        "1.0"
-                    } else {
-                        "-1.0"
-                    }
-                })
-                .collect();
-            line!(
-                "fix             g{c} all gravity {} vector {}",
-                num(g[k].abs()),
-                v.join(" ")
-            );
-        }
-    }
     let fixed: Vec<String> = (0..setup.spheres.len())
         .filter(|&i| setup.spheres[i].fixed)
         .map(|i| (i + 1).to_string())
@@ -1109,6 +1147,32 @@ pub fn render(setup: &Setup, plan: &Plan) -> Generated {
     }
 }
 
+/// One fix gravity per non-zero component (each component exact).
+fn gravity(setup: &Setup, s: &mut String) {
+    let g = setup.gravity;
+    for (k, c) in ["x", "y", "z"].iter().enumerate() {
+        if g[k] != 0.0 {
+            let v: Vec<&str> = (0..3)
+                .map(|j| {
+                    if j != k {
+                        "0.0"
+                    } else if g[k] > 0.0 {
+                        "1.0"
+                    } else {
+                        "-1.0"
+                    }
+                })
+                .collect();
+            let _ = writeln!(
+                s,
+                "fix             g{c} all gravity {} vector {}",
+                num(g[k].abs()),
+                v.join(" ")
+            );
+        }
+    }
+}
+
 /// The `read_data` file: box, atoms (ID, type, diameter, density, position), velocities and
 /// spins, every number in shortest round-trip form.
 fn packing(setup: &Setup, plan: &Plan) -> String {
@@ -1138,6 +1202,11 @@ fn packing(setup: &Setup, plan: &Plan) -> String {
     let _ = writeln!(s, "{} atom types", plan.types.len());
     s.push('\n');
     for (k, c) in ["x", "y", "z"].iter().enumerate() {
+        if plan.staged {
+            let (dlo, dhi) = super::staged::domain(setup);
+            let _ = writeln!(s, "{} {} {c}lo {c}hi", num(dlo[k]), num(dhi[k]));
+            continue;
+        }
         // Margin: the largest radius, at least 1 % of the extent; shrink-wrapping grows it.
         let m = rmax.max(0.01 * (hi[k] - lo[k]));
         let _ = writeln!(s, "{} {} {c}lo {c}hi", num(lo[k] - m), num(hi[k] + m));

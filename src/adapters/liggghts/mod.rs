@@ -10,6 +10,7 @@
 
 pub mod deck;
 pub mod parse;
+pub mod staged;
 
 use super::{engine_error, failure_text, process, run_error, AdapterOptions, ExternalRun};
 use super::{Generated, Provenance, WorkDir};
@@ -176,13 +177,17 @@ fn error_line(workdir: &Path, stdout: &str, stderr: &str) -> Option<String> {
 }
 
 /// The invocation: `liggghts -in deck.in -log log.lammps -screen none`, under
-/// `mpirun -np N` when asked. Open MPI refuses to run as root unless told.
+/// `mpirun -np N` when asked. Open MPI refuses to run as root unless told. A deck that reads
+/// STL meshes (staged specimens) gets `-screen /dev/null` instead: LIGGGHTS 3.8.0's STL reader
+/// prints to the screen without checking for one and segfaults under `-screen none`.
 fn invocation(
     inst: &Installation,
     opts: &AdapterOptions,
     dir: &Path,
+    meshes: bool,
 ) -> Result<process::Invocation> {
-    let engine_args: Vec<String> = ["-in", DECK, "-log", LOG, "-screen", "none"]
+    let screen = if meshes { "/dev/null" } else { "none" };
+    let engine_args: Vec<String> = ["-in", DECK, "-log", LOG, "-screen", screen]
         .iter()
         .map(|s| s.to_string())
         .collect();
@@ -270,7 +275,7 @@ pub fn run(setup: &Setup, opts: &AdapterOptions) -> Result<ExternalRun> {
     let generated = deck::render(setup, &plan);
     let work = WorkDir::new(ENGINE, &setup.name, opts.keep)?;
     generated.write_to(work.path())?;
-    let inv = invocation(&inst, opts, work.path())?;
+    let inv = invocation(&inst, opts, work.path(), plan.staged)?;
     let result = process::run(&inv);
     let dir = work.path().to_path_buf();
     let fail = |work: WorkDir, what: String, stderr: &str| {
@@ -320,14 +325,31 @@ pub fn run(setup: &Setup, opts: &AdapterOptions) -> Result<ExternalRun> {
             &done.stderr,
         ));
     }
-    let rows = match parse::read_thermo(&dir.join(THERMO), plan.thermo.len()) {
+    let rows = match parse::read_thermo(&dir.join(THERMO), plan.thermo.len(), plan.staged) {
         Ok(r) => r,
         Err(e) if e.starts_with("truncated") => return Err(fail(work, e, &done.stderr)),
         Err(e) => return Err(fail(work, format!("unreadable output: {e}"), &done.stderr)),
     };
     let expected = setup.steps.div_ceil(setup.output_every as u64) + 1;
     let last = rows.last().map(|r| r[0] as u64);
-    if last != Some(setup.steps) || rows.len() as u64 != expected {
+    // A staged deck stops when its stages are done: complete when it reached the end or its
+    // last row carries the index after the last stage.
+    let complete = if plan.staged {
+        let stage_col = plan
+            .thermo
+            .iter()
+            .position(
+                |(_, q)| matches!(q, deck::Quantity::Direct(c) if plan.columns[*c].0 == "stage"),
+            )
+            .expect("staged decks write the stage");
+        last == Some(setup.steps)
+            || rows
+                .last()
+                .is_some_and(|r| r[stage_col] == setup.stages.len() as f64)
+    } else {
+        last == Some(setup.steps) && rows.len() as u64 == expected
+    };
+    if !complete {
         return Err(fail(
             work,
             format!(

@@ -13,7 +13,11 @@ use std::path::Path;
 /// The file holds a header line starting with `Step`, then one line per output step. A line
 /// with the wrong number of fields or a non-number is reported with its line number: a run
 /// that was killed mid-write leaves exactly that.
-pub fn read_thermo(path: &Path, ncols: usize) -> Result<Vec<Vec<f64>>, String> {
+///
+/// A `chunked` deck (staged specimens) runs many `run` commands, each of which prints the
+/// header and its first step again; of rows with the same step the last one is kept (it holds
+/// the stage set between the chunks).
+pub fn read_thermo(path: &Path, ncols: usize, chunked: bool) -> Result<Vec<Vec<f64>>, String> {
     let f =
         std::fs::File::open(path).map_err(|e| format!("{} not written: {e}", path.display()))?;
     let mut rows = Vec::new();
@@ -37,6 +41,9 @@ pub fn read_thermo(path: &Path, ncols: usize) -> Result<Vec<Vec<f64>>, String> {
             }
             continue;
         }
+        if t.starts_with("Step") && chunked {
+            continue;
+        }
         if t.starts_with("Step") {
             return Err(format!(
                 "{}: line {}: a second thermo header (the deck has one run)",
@@ -46,7 +53,12 @@ pub fn read_thermo(path: &Path, ncols: usize) -> Result<Vec<Vec<f64>>, String> {
         }
         let vals: Result<Vec<f64>, _> = t.split_whitespace().map(str::parse::<f64>).collect();
         match vals {
-            Ok(v) if v.len() == ncols => rows.push(v),
+            Ok(v) if v.len() == ncols => {
+                if chunked && rows.last().is_some_and(|r: &Vec<f64>| r[0] == v[0]) {
+                    rows.pop();
+                }
+                rows.push(v)
+            }
             Ok(v) => {
                 return Err(format!(
                     "truncated output: {}: line {} has {} fields, expected {ncols} (a partly \
@@ -209,7 +221,7 @@ pub fn assemble(
         for ((_, q), v) in plan.thermo.iter().zip(r) {
             match q {
                 Quantity::Step => {}
-                Quantity::Field(c) => row[*c] = *v,
+                Quantity::Field(c) | Quantity::Direct(c) => row[*c] = *v,
                 Quantity::WallForce(p) => {
                     let w = &plan.walls[*p];
                     if let Some(c) = plane_col[*p] {
@@ -227,6 +239,11 @@ pub fn assemble(
         }
         if let Some(c) = c_t {
             row[c] = step as f64 * setup.dt;
+        }
+        // A staged deck writes every column whole (Direct).
+        if plan.staged {
+            trace.push_row(&row);
+            continue;
         }
         if let Some(c) = c_contacts {
             row[c] = contacts;

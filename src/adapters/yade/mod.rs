@@ -22,6 +22,7 @@ pub const ENGINE: &str = "yade";
 
 const PRELUDE: &str = include_str!("prelude.py");
 const BODY: &str = include_str!("body.py");
+const BODY_STAGED: &str = include_str!("body_staged.py");
 
 /// YADE's floating-point builds, all shipped by Debian's libyade.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, clap::ValueEnum)]
@@ -235,16 +236,21 @@ fn series_values(
 
 /// Per-material values combined by the minimum (YADE's friction angle and rolling cap), or
 /// why none exist. A material no rule gives a value to gets 0.
+///
+/// Each material takes the largest value of its pairs: any solution has v_a ≥ x_ab for all of
+/// a's pairs, and where min(v_a, v_b) = x_ab the smaller of the two is then exactly x_ab, so
+/// this choice is a solution whenever one exists (a frictionless wall next to frictional
+/// spheres: the wall gets 0, the spheres their own angle).
 fn min_values(
     n: usize,
     pairs: &[(usize, usize, f64)],
     what: &str,
     names: &[String],
 ) -> std::result::Result<Vec<f64>, String> {
-    let mut v = vec![f64::INFINITY; n];
+    let mut v = vec![f64::NEG_INFINITY; n];
     for &(a, b, x) in pairs {
-        v[a] = v[a].min(x);
-        v[b] = v[b].min(x);
+        v[a] = v[a].max(x);
+        v[b] = v[b].max(x);
     }
     for &(a, b, x) in pairs {
         if v[a].min(v[b]) != x {
@@ -482,14 +488,38 @@ pub fn conventions(scene: Conventions) -> Conventions {
 /// The script and packing for a scene, or why YADE cannot run it exactly.
 pub fn generate(setup: &Setup) -> Result<Generated> {
     let names: Vec<String> = setup.materials.iter().map(|m| m.name.clone()).collect();
-    if !setup.stages.is_empty() {
-        return Err(unsupported(
-            setup,
-            "the scene has loading stages (moving, servo-controlled walls); the YADE script \
-             does not drive walls yet",
-        ));
-    }
+    let staged = !setup.stages.is_empty();
     let pairs = touching_pairs(setup);
+    if staged {
+        if setup.spheres.iter().any(|s| s.fixed) {
+            return Err(unsupported(
+                setup,
+                "fixed spheres in a staged scene: the staged script moves every sphere",
+            ));
+        }
+        if let Some((a, b, ..)) = pairs
+            .iter()
+            .find(|p| p.4 && (p.2.tangential.is_some() || p.2.rolling.is_some()))
+        {
+            return Err(unsupported(
+                setup,
+                format!(
+                    "rule `{}`–`{}` gives a moving wall friction or rolling resistance; the \
+                     staged script's Wall bodies take the torque arm R − δ and LIGGGHTS' mesh \
+                     walls R − δ/2, so staged specimens need frictionless walls",
+                    names[*a], names[*b]
+                ),
+            ));
+        }
+        if pairs.iter().any(|p| p.2.rolling.is_some()) {
+            return Err(unsupported(
+                setup,
+                "rolling resistance in a staged scene: YADE's only law with a rolling spring \
+                 (CohFrictMat's) has no normal dashpot, which a specimen needs to come to rest \
+                 (ENGINES.md §5)",
+            ));
+        }
+    }
     let mut declared = Vec::new();
     // A rolling spring exists in YADE only in CohFrictMat's law (ENGINES.md §4), so a scene
     // with rolling resistance anywhere maps every material onto CohFrictMat.
@@ -586,16 +616,30 @@ pub fn generate(setup: &Setup) -> Result<Generated> {
         &names,
     )
     .map_err(|e| unsupported(setup, e))?;
+    // A pair without a tangential slot gets friction angle 0 below (the minimum of its two
+    // materials' is 0), which caps its shear force at 0 whatever k_s and c_s it mixes: only
+    // the pairs with a slot constrain them.
+    let sliding: Vec<_> = pairs
+        .iter()
+        .filter(|p| p.2.tangential.is_some())
+        .cloned()
+        .collect();
+    let tlist = |f: &dyn Fn(&ContactRule) -> f64| -> Vec<(usize, usize, f64)> {
+        sliding
+            .iter()
+            .map(|(a, b, r, _, _)| (*a, *b, f(r)))
+            .collect()
+    };
     let ks = series_values(
         nm,
-        &list(&|r, _| r.tangential.map_or(0.0, |t| t.ks)),
+        &tlist(&|r| r.tangential.map_or(0.0, |t| t.ks)),
         "k_s",
         &names,
     )
     .map_err(|e| unsupported(setup, e))?;
     let cs = series_values(
         nm,
-        &list(&|r, _| r.tangential.map_or(0.0, |t| t.cs)),
+        &tlist(&|r| r.tangential.map_or(0.0, |t| t.cs)),
         "c_s",
         &names,
     )
@@ -704,9 +748,26 @@ pub fn generate(setup: &Setup) -> Result<Generated> {
         .map(|c| format!("{} [{}]", c.0, c.1))
         .collect();
     columns.extend(energy.iter().map(|e| format!("{e} [J]")));
+    if staged {
+        let kept = super::staged_columns(setup);
+        let omitted: Vec<&str> = core_cols
+            .iter()
+            .map(|c| c.0.as_str())
+            .filter(|n| !kept.iter().any(|k| k.0 == *n))
+            .collect();
+        declared.retain(|d| !d.starts_with("tangential dissipation"));
+        declared.push(format!(
+            "the YADE trace has no {} column: {}",
+            omitted.join(", "),
+            super::STAGED_OMITTED_WHY
+        ));
+        columns = kept.iter().map(|c| format!("{} [{}]", c.0, c.1)).collect();
+    }
 
-    // Planes: Box bodies (arm R − δ/2) or Wall bodies (arm R − δ), as the convention asks.
+    // Planes: Box bodies (arm R − δ/2) or Wall bodies (arm R − δ), as the convention asks; a
+    // staged specimen's walls are frictionless Walls (the arm never acts).
     let plane_kind = match setup.conventions.wall_torque_arm {
+        _ if staged => "wall",
         WallTorqueArm::RMinusHalfDelta => "box",
         WallTorqueArm::RMinusDelta => "wall",
     };
@@ -986,7 +1047,13 @@ pub fn generate(setup: &Setup) -> Result<Generated> {
     }
     line(&mut s, "]");
     line(&mut s, "");
-    s.push_str(BODY);
+    if staged {
+        s.push_str(&staged_constants(setup));
+        line(&mut s, "");
+        s.push_str(BODY_STAGED);
+    } else {
+        s.push_str(BODY);
+    }
     Ok(Generated {
         files: vec![("script.py".into(), s), ("packing.csv".into(), packing)],
         declared,
@@ -1005,7 +1072,13 @@ pub fn run(setup: &Setup, opts: &AdapterOptions) -> Result<ExternalRun> {
     let inv = process::Invocation {
         program: inst.python.clone(),
         args: vec!["script.py".into(), "trace.csv".into()],
-        env: inst.env(),
+        env: {
+            let mut env = inst.env();
+            if let Some(n) = opts.yade_threads {
+                env[0].1 = n.to_string();
+            }
+            env
+        },
         dir: work.path().to_path_buf(),
         timeout: opts.timeout.unwrap_or(super::DEFAULT_TIMEOUT),
     };
@@ -1062,4 +1135,86 @@ pub fn run(setup: &Setup, opts: &AdapterOptions) -> Result<ExternalRun> {
             })
         }
     }
+}
+
+/// The specimen, servo and stages of a staged scene as Python constants for
+/// `body_staged.py`: the same numbers the core's controller uses.
+fn staged_constants(setup: &Setup) -> String {
+    use crate::scene::WallControl;
+    use std::fmt::Write as _;
+    let sp = setup
+        .specimen
+        .as_ref()
+        .expect("staged scenes have a specimen");
+    let sv = setup.servo.as_ref();
+    let mut s = String::new();
+    let r = num;
+    let _ = writeln!(s, "# ---- the specimen and its stages ----");
+    let _ = writeln!(
+        s,
+        "WALLS = [{}]  # per axis, the (low, high) plane indices",
+        sp.walls
+            .iter()
+            .map(|w| format!("({}, {})", w[0], w[1]))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    let _ = writeln!(
+        s,
+        "RESPONSE = [{}]  # per plane, k_n·dt + c_n of its stiffest contact, N·s/m",
+        crate::dem::specimen::plane_responses(setup)
+            .iter()
+            .map(|x| format!("real('{}')", r(*x)))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    let _ = writeln!(
+        s,
+        "GAIN = real('{}')\nVMAX = real('{}')",
+        r(sv.map_or(0.0, |v| v.gain)),
+        r(sv.map_or(0.0, |v| v.max_speed))
+    );
+    let solid: f64 = setup
+        .spheres
+        .iter()
+        .map(|s| 4.0 / 3.0 * std::f64::consts::PI * s.radius.powi(3))
+        .sum();
+    let _ = writeln!(s, "SOLID = real('{}')  # Σ 4/3·π·r³, m³", r(solid));
+    let _ = writeln!(s, "STAGES = [");
+    for st in &setup.stages {
+        let controls: Vec<String> = st
+            .controls
+            .iter()
+            .enumerate()
+            .filter_map(|(p, c)| match c {
+                Some(WallControl::Stress(t)) => Some(format!("{p}: ('stress', real('{}'))", r(*t))),
+                Some(WallControl::Velocity(v)) => {
+                    Some(format!("{p}: ('velocity', real('{}'))", r(*v)))
+                }
+                None => None,
+            })
+            .collect();
+        let opt = |x: Option<f64>| x.map_or("None".to_string(), |v| format!("real('{}')", r(v)));
+        let _ = writeln!(
+            s,
+            "    dict(name='{}', controls={{{}}}, origin={}, tol={}, speed={}, strain={}, max_steps={}),",
+            st.name,
+            controls.join(", "),
+            if st.strain_origin { "True" } else { "False" },
+            opt(st.until.stress_tolerance),
+            opt(st.until.mean_speed_below),
+            opt(st.until.axial_strain),
+            // The core ends a stage once (n − n0)·dt ≥ max_time (to 1e-12).
+            (st.until.max_time / setup.dt * (1.0 - 1e-12)).ceil() as u64
+        );
+    }
+    let _ = writeln!(s, "]");
+    let names: Vec<String> = super::staged_columns(setup)
+        .iter()
+        .map(|c| c.0.clone())
+        .filter(|n| n != "t" && !n.ends_with(".fn"))
+        .map(|n| format!("'{n}'"))
+        .collect();
+    let _ = writeln!(s, "SPECIMEN_COLUMNS = [{}]", names.join(", "));
+    s
 }

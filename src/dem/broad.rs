@@ -120,6 +120,67 @@ pub fn touching_pairs(pos: &[Vector3<f64>], radius: &[f64], out: &mut Vec<(u32, 
     pairs_within(pos, radius, 0.0, out);
 }
 
+/// Verlet lists for planes: per plane, the spheres whose gap to it was below the skin when the
+/// list was built. A sphere can only touch a plane it is listed for until it has moved skin/2
+/// or the plane has. The list is rebuilt whenever the pair list is (whose own skin is at most
+/// this one's, so no sphere has moved skin/2 since) and whenever a plane has moved skin/2. A
+/// box's wall then sees a face layer instead of every sphere (the plain search of all planes ×
+/// all spheres was a quarter of a biaxial step).
+#[derive(Debug, Clone, Default)]
+pub struct PlaneList {
+    skin: f64,
+    /// Per plane, sphere indices in ascending order.
+    pub near: Vec<Vec<u32>>,
+    plane_at: Vec<Vector3<f64>>,
+    /// The pair list's build count at this list's build.
+    pair_builds: u64,
+    pub builds: u64,
+}
+
+impl PlaneList {
+    pub fn new(skin: f64) -> PlaneList {
+        PlaneList {
+            skin,
+            ..Default::default()
+        }
+    }
+
+    /// Rebuilds the lists if the pair list was rebuilt (`pair_builds` changed) or a plane moved
+    /// more than skin/2 since the last build. `planes` are (point, unit normal).
+    pub fn update(
+        &mut self,
+        pos: &[Vector3<f64>],
+        radius: &[f64],
+        planes: &[(Vector3<f64>, Vector3<f64>)],
+        pair_builds: u64,
+    ) {
+        let limit = 0.25 * self.skin * self.skin;
+        let stale = self.builds == 0
+            || pair_builds != self.pair_builds
+            || self.plane_at.len() != planes.len()
+            || planes
+                .iter()
+                .zip(&self.plane_at)
+                .any(|((p, _), q)| (p - q).norm_squared() > limit);
+        if !stale {
+            return;
+        }
+        let skin = self.skin;
+        self.near = planes
+            .par_iter()
+            .map(|(point, normal)| {
+                (0..pos.len())
+                    .filter(|&b| radius[b] - (pos[b] - point).dot(normal) > -skin)
+                    .map(|b| b as u32)
+                    .collect()
+            })
+            .collect();
+        self.plane_at = planes.iter().map(|(p, _)| *p).collect();
+        self.pair_builds = pair_builds;
+        self.builds += 1;
+    }
+}
+
 /// All pairs (i < j) closer than r_i + r_j + skin, sorted by (i, j).
 fn pairs_within(pos: &[Vector3<f64>], radius: &[f64], skin: f64, out: &mut Vec<(u32, u32)>) {
     let grid = CellGrid::build_with_skin(pos, radius, skin);
@@ -246,6 +307,56 @@ mod tests {
             }
             assert_eq!(fast, slow, "n = {n}");
         }
+    }
+
+    /// The plane lists give exactly the spheres a full search finds touching each plane, while
+    /// the spheres and the planes move (walls closing in faster than the spheres move).
+    #[test]
+    fn plane_lists_match_a_full_search_while_spheres_and_planes_move() {
+        let mut rng = SplitMix64::new(9);
+        let n = 600;
+        let mut pos: Vec<Vector3<f64>> = (0..n)
+            .map(|_| Vector3::new(rng.next_f64(), rng.next_f64(), rng.next_f64()) * 5.0)
+            .collect();
+        let radius: Vec<f64> = (0..n).map(|_| 0.1 + 0.2 * rng.next_f64()).collect();
+        let vel: Vec<Vector3<f64>> = (0..n)
+            .map(|_| {
+                Vector3::new(rng.next_f64(), rng.next_f64(), rng.next_f64()) - Vector3::repeat(0.5)
+            })
+            .collect();
+        let mut planes = vec![
+            (Vector3::new(0.0, 0.0, 0.0), Vector3::new(1.0, 0.0, 0.0)),
+            (Vector3::new(5.0, 0.0, 0.0), Vector3::new(-1.0, 0.0, 0.0)),
+            (Vector3::new(0.0, 0.0, 0.0), Vector3::new(0.0, 0.0, 1.0)),
+        ];
+        let mut pairs = NeighbourList::new(0.05);
+        let mut list = PlaneList::new(0.05);
+        let mut scratch = Vec::new();
+        for _ in 0..300 {
+            for (p, v) in pos.iter_mut().zip(&vel) {
+                *p += v * 0.01;
+            }
+            for (point, normal) in planes.iter_mut() {
+                *point += *normal * 0.012; // faster than any sphere
+            }
+            pairs.touching(&pos, &radius, &mut scratch);
+            list.update(&pos, &radius, &planes, pairs.builds);
+            for (k, (point, normal)) in planes.iter().enumerate() {
+                let touch = |b: usize| radius[b] - (pos[b] - point).dot(normal) > 0.0;
+                let listed: Vec<usize> = list.near[k]
+                    .iter()
+                    .map(|&b| b as usize)
+                    .filter(|&b| touch(b))
+                    .collect();
+                let all: Vec<usize> = (0..n).filter(|&b| touch(b)).collect();
+                assert_eq!(listed, all, "plane {k}");
+            }
+        }
+        assert!(
+            list.builds > 1 && list.builds < 300,
+            "{} builds",
+            list.builds
+        );
     }
 
     /// The neighbour list gives exactly the fresh search's pairs as spheres move, across rebuilds.

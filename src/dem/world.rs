@@ -65,6 +65,7 @@ pub struct World {
     contact_energy: Energy,
     pub timers: StageTimers,
     neighbours: broad::NeighbourList,
+    plane_list: broad::PlaneList,
     // Per-step scratch, kept to avoid reallocating.
     candidates: Vec<(u32, u32)>,
     responses: Vec<Response>,
@@ -110,6 +111,14 @@ impl World {
             // A tenth of the smallest radius: a sphere crosses it in dozens of steps at any
             // stable dt, so the list is rebuilt rarely and stays short.
             neighbours: broad::NeighbourList::new(
+                0.1 * s
+                    .iter()
+                    .map(|s| s.radius)
+                    .fold(f64::INFINITY, f64::min)
+                    .min(1e300),
+            ),
+            // The pair list's skin: it must not be larger (see PlaneList).
+            plane_list: broad::PlaneList::new(
                 0.1 * s
                     .iter()
                     .map(|s| s.radius)
@@ -372,16 +381,19 @@ impl World {
 
         // Sphere–plane contacts, keyed (plane, sphere): the touching ones found in parallel
         // (fixed chunks, concatenated in order), then merged with the old ones like the pairs.
-        let n = self.pos.len();
+        let planes: Vec<(V3, V3)> = self.planes.iter().map(|p| (p.point, p.normal)).collect();
+        self.plane_list
+            .update(&self.pos, &self.radius, &planes, self.neighbours.builds);
         let this = &*self;
-        const WALL_CHUNK: usize = 4096;
-        let total = self.planes.len() * n;
-        let touching: Vec<Vec<(u32, u32)>> = (0..total.div_ceil(WALL_CHUNK))
-            .into_par_iter()
-            .map(|c| {
-                (c * WALL_CHUNK..((c + 1) * WALL_CHUNK).min(total))
-                    .filter(|&k| this.wall_geometry(k / n, k % n).delta > 0.0)
-                    .map(|k| ((k / n) as u32, (k % n) as u32))
+        let touching: Vec<Vec<(u32, u32)>> = self
+            .plane_list
+            .near
+            .par_iter()
+            .enumerate()
+            .map(|(p, near)| {
+                near.iter()
+                    .filter(|&&b| this.wall_geometry(p, b as usize).delta > 0.0)
+                    .map(|&b| (p as u32, b))
                     .collect()
             })
             .collect();

@@ -81,6 +81,24 @@ pub const CANONICAL: &[Case] = &[
         full: false,
     },
     Case {
+        name: "biaxial-small-rolling",
+        file: "cases/biaxial-small-rolling.toml",
+        text: include_str!("../cases/biaxial-small-rolling.toml"),
+        full: false,
+    },
+    Case {
+        name: "biaxial-small-rolling-seed2",
+        file: "cases/biaxial-small-rolling-seed2.toml",
+        text: include_str!("../cases/biaxial-small-rolling-seed2.toml"),
+        full: false,
+    },
+    Case {
+        name: "biaxial-small-rolling-seed3",
+        file: "cases/biaxial-small-rolling-seed3.toml",
+        text: include_str!("../cases/biaxial-small-rolling-seed3.toml"),
+        full: false,
+    },
+    Case {
         name: "biaxial-small-direct",
         file: "cases/biaxial-small-direct.toml",
         text: include_str!("../cases/biaxial-small-direct.toml"),
@@ -90,6 +108,18 @@ pub const CANONICAL: &[Case] = &[
         name: "biaxial",
         file: "cases/biaxial.toml",
         text: include_str!("../cases/biaxial.toml"),
+        full: true,
+    },
+    Case {
+        name: "biaxial-seed2",
+        file: "cases/biaxial-seed2.toml",
+        text: include_str!("../cases/biaxial-seed2.toml"),
+        full: true,
+    },
+    Case {
+        name: "biaxial-seed3",
+        file: "cases/biaxial-seed3.toml",
+        text: include_str!("../cases/biaxial-seed3.toml"),
         full: true,
     },
     Case {

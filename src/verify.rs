@@ -491,22 +491,24 @@ fn ensemble_checks(report: &mut VerifyReport) {
         if members.len() != en.members.len() {
             continue; // not all seeds were asked for
         }
+        // The members an engine ran (the full specimen's extra seeds may be core-only).
         let values = |engine: &str, metric: &str| -> Option<(Vec<f64>, String)> {
             let mut v = Vec::new();
             let mut sources = Vec::new();
             for m in &members {
-                let e = m.engines.iter().find(|e| e.engine == engine)?;
-                v.push(e.summary.metrics.get(metric).copied().flatten()?);
-                sources.push(e.source.clone());
+                if let Some(e) = m.engines.iter().find(|e| e.engine == engine) {
+                    v.push(e.summary.metrics.get(metric).copied().flatten()?);
+                    sources.push(e.source.clone());
+                }
             }
             sources.dedup();
-            Some((v, sources.join("; ")))
+            (!v.is_empty()).then(|| (v, sources.join("; ")))
         };
         for against in &en.against {
             for metric in &en.metrics {
                 let mut c = Check {
                     case: case.case.clone(),
-                    metric: format!("{metric}, mean of {} seeds", members.len()),
+                    metric: format!("{metric}, mean over the seeds"),
                     pair: format!("{against} vs crossdem"),
                     source: "live".into(),
                     value: None,
@@ -519,26 +521,32 @@ fn ensemble_checks(report: &mut VerifyReport) {
                     reason: en.reason.clone(),
                 };
                 match (values(against, metric), values("crossdem", metric)) {
-                    (Some((a, src)), Some((b, _))) => {
-                        let n = a.len() as f64;
+                    (Some((a, src)), Some((b, _))) if b.len() >= 2 => {
+                        let (na, nb) = (a.len() as f64, b.len() as f64);
                         let (ma, sa) = mean_sd(&a);
                         let (mb, sb) = mean_sd(&b);
-                        let pooled = ((sa * sa + sb * sb) / 2.0).sqrt();
-                        let bound =
-                            (en.sigmas * pooled * (2.0 / n).sqrt()).max(en.floor_rel * mb.abs());
+                        // Pooled over both engines' members; one run of an engine brings no
+                        // spread of its own, the core's seeds give it.
+                        let pooled = (((na - 1.0) * sa * sa + (nb - 1.0) * sb * sb)
+                            / (na + nb - 2.0))
+                            .sqrt();
+                        let bound = (en.sigmas * pooled * (1.0 / na + 1.0 / nb).sqrt())
+                            .max(en.floor_rel * mb.abs());
+                        c.metric = format!("{metric}, mean of {na} vs {nb} seeds");
                         c.source = src;
                         c.value = Some(ma);
                         c.reference = Some(mb);
                         c.difference = Some((ma - mb).abs());
                         c.tolerance = format!(
-                            "|Δ mean| ≤ {bound:.3e} = max({}·s_p·√(2/{n}), {}·|mean|), s_p = {pooled:.3e}",
+                            "|Δ mean| ≤ {bound:.3e} = max({}·s_p·√(1/{na} + 1/{nb}), {}·|mean|), s_p = {pooled:.3e}",
                             en.sigmas, en.floor_rel
                         );
                         c.pass = (ma - mb).abs() <= bound;
                     }
                     _ => {
                         c.source = format!(
-                            "error: {against} or crossdem has no {metric} for every member"
+                            "error: {against} has no {metric} in any member, or crossdem in \
+                             fewer than two"
                         );
                     }
                 }

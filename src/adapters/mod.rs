@@ -67,8 +67,21 @@ pub fn staged_columns(setup: &Setup) -> Vec<(String, String)> {
         .collect()
 }
 
-/// Default wall-clock limit of one external run.
+/// Default wall-clock limit of one external run, on top of its share by size.
 pub const DEFAULT_TIMEOUT: Duration = Duration::from_secs(600);
+
+/// Slowest throughput an engine may have before it counts as hung, particle-steps/s: a tenth of
+/// the slowest measured here (YADE's staged script on 432 spheres, 1.4 M/s on this machine).
+const SLOWEST_RATE: f64 = 1.4e5;
+
+/// The wall-clock limit of a run: the option's, or [`DEFAULT_TIMEOUT`] plus the time the scene
+/// takes at [`SLOWEST_RATE`] (a 6,750-sphere specimen may take an hour; a drop, seconds).
+pub fn timeout_for(setup: &Setup, opts: &AdapterOptions) -> Duration {
+    opts.timeout.unwrap_or_else(|| {
+        let work = setup.steps as f64 * setup.spheres.len().max(1) as f64;
+        DEFAULT_TIMEOUT + Duration::from_secs_f64(work / SLOWEST_RATE)
+    })
+}
 
 /// Files an adapter generates for one scene: `(name, contents)`, the first one the entry point.
 #[derive(Debug, Clone, PartialEq)]

@@ -94,10 +94,11 @@ pub struct ServoSpec {
 }
 
 /// An ensemble over seeds: `verify` takes each engine's mean of every metric over the member
-/// cases and compares it with the core's mean, within
-/// max(`sigmas`·s_p·√(2/n), `floor_rel`·|core mean|), s_p the pooled sample standard deviation
-/// of the two engines' n members: a two-sample test that two sets of chaotic runs are draws of
-/// one distribution, never tighter than `floor_rel`.
+/// cases it ran (n_a of them) and compares it with the core's mean over all n_b members, within
+/// max(`sigmas`·s_p·√(1/n_a + 1/n_b), `floor_rel`·|core mean|), s_p the pooled sample standard
+/// deviation of both engines' members: a two-sample test that two sets of chaotic runs are
+/// draws of one distribution, never tighter than `floor_rel`. Members whose tolerances name no
+/// other engine run in the core alone (the full specimen's extra seeds).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct EnsembleSpec {

@@ -184,6 +184,7 @@ fn invocation(
     inst: &Installation,
     opts: &AdapterOptions,
     dir: &Path,
+    setup: &Setup,
     meshes: bool,
 ) -> Result<process::Invocation> {
     let screen = if meshes { "/dev/null" } else { "none" };
@@ -191,7 +192,7 @@ fn invocation(
         .iter()
         .map(|s| s.to_string())
         .collect();
-    let timeout = opts.timeout.unwrap_or(super::DEFAULT_TIMEOUT);
+    let timeout = super::timeout_for(setup, opts);
     match opts.mpi {
         None => Ok(process::Invocation {
             program: inst.binary.clone(),
@@ -275,7 +276,7 @@ pub fn run(setup: &Setup, opts: &AdapterOptions) -> Result<ExternalRun> {
     let generated = deck::render(setup, &plan);
     let work = WorkDir::new(ENGINE, &setup.name, opts.keep)?;
     generated.write_to(work.path())?;
-    let inv = invocation(&inst, opts, work.path(), plan.staged)?;
+    let inv = invocation(&inst, opts, work.path(), setup, plan.staged)?;
     let result = process::run(&inv);
     let dir = work.path().to_path_buf();
     let fail = |work: WorkDir, what: String, stderr: &str| {

@@ -1080,7 +1080,7 @@ pub fn run(setup: &Setup, opts: &AdapterOptions) -> Result<ExternalRun> {
             env
         },
         dir: work.path().to_path_buf(),
-        timeout: opts.timeout.unwrap_or(super::DEFAULT_TIMEOUT),
+        timeout: super::timeout_for(setup, opts),
     };
     let result = process::run(&inv);
     let trace_path = work.path().join("trace.csv");

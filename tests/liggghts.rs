@@ -325,17 +325,18 @@ fn the_deck_says_limit_force_on_unless_the_scene_disables_the_clamp() {
     };
     for c in cases::CANONICAL {
         let setup = cases::load(c.name).unwrap();
-        // Staged cases (moving walls) are refused until the deck drives walls.
-        let Ok(g) = liggghts::generate(&setup) else {
-            assert!(!setup.stages.is_empty(), "{}", c.name);
-            continue;
-        };
+        let g = liggghts::generate(&setup).unwrap();
         assert!(!g.main().contains("limitForce off"), "{}", c.name);
         let deck = &commands(g.main());
-        // The pair style and one wall fix per plane.
+        // The pair style and one wall fix per plane; a staged deck's meshes share one fix.
+        let wall_fixes = if setup.stages.is_empty() {
+            setup.planes.len()
+        } else {
+            1
+        };
         assert_eq!(
             deck.matches("limitForce on").count(),
-            1 + setup.planes.len(),
+            1 + wall_fixes,
             "{}",
             c.name
         );

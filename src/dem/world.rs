@@ -75,6 +75,13 @@ impl World {
     /// Builds the world and evaluates the forces at t = 0, so that the first step has a_0.
     pub fn new(setup: &Setup) -> Result<World> {
         let s = &setup.spheres;
+        // A tenth of the smallest radius: a sphere crosses it in dozens of steps at any stable dt,
+        // so the lists are rebuilt rarely and stay short.
+        let skin = 0.1
+            * s.iter()
+                .map(|s| s.radius)
+                .fold(f64::INFINITY, f64::min)
+                .min(1e300);
         let mut w = World {
             dt: setup.dt,
             step: 0,
@@ -108,23 +115,9 @@ impl World {
             wall_work: 0.0,
             contact_energy: Energy::default(),
             timers: StageTimers::default(),
-            // A tenth of the smallest radius: a sphere crosses it in dozens of steps at any
-            // stable dt, so the list is rebuilt rarely and stays short.
-            neighbours: broad::NeighbourList::new(
-                0.1 * s
-                    .iter()
-                    .map(|s| s.radius)
-                    .fold(f64::INFINITY, f64::min)
-                    .min(1e300),
-            ),
+            neighbours: broad::NeighbourList::new(skin),
             // The pair list's skin: it must not be larger (see PlaneList).
-            plane_list: broad::PlaneList::new(
-                0.1 * s
-                    .iter()
-                    .map(|s| s.radius)
-                    .fold(f64::INFINITY, f64::min)
-                    .min(1e300),
-            ),
+            plane_list: broad::PlaneList::new(skin),
             candidates: Vec::new(),
             responses: Vec::new(),
         };

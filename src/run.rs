@@ -310,11 +310,7 @@ pub fn run_core(setup: &Setup, opts: &RunOptions) -> Result<(Trace, Summary)> {
         let pb = progress_bar(setup.steps, opts.progress, &setup.name);
         let start = Instant::now();
         let mut w = World::new(setup)?;
-        let solid: f64 = setup
-            .spheres
-            .iter()
-            .map(|s| 4.0 / 3.0 * std::f64::consts::PI * s.radius.powi(3))
-            .sum();
+        let solid = specimen::solid_volume(setup);
         let mut ctl = specimen::Controller::new(setup, &w);
         // The servo needs the wall stresses every step; the stage checks, the mean speed and
         // the Love–Weber sum only at output rows.

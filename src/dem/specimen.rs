@@ -79,6 +79,21 @@ pub fn stage_ends(c: &Option<Controller>) -> Vec<crate::summary::StageEnd> {
         .collect()
 }
 
+/// Σ 4/3·π·r³ of the spheres, m³: the solid volume of the void ratio, in every engine.
+pub fn solid_volume(setup: &Setup) -> f64 {
+    setup
+        .spheres
+        .iter()
+        .map(|s| 4.0 / 3.0 * std::f64::consts::PI * s.radius.powi(3))
+        .sum()
+}
+
+/// The steps after which a stage's `max_time` is up, for the engines that count steps: the
+/// core ends a stage once (n − n0)·dt ≥ max_time (to 1e-12).
+pub fn max_steps(setup: &Setup, st: &crate::scene::Stage) -> u64 {
+    (st.until.max_time / setup.dt * (1.0 - 1e-12)).ceil() as u64
+}
+
 /// Per plane, N per (m/s) of wall speed: the force one of its contacts answers the wall's own
 /// motion with over one step, the spring k_n·v·dt plus the dashpot c_n·v, the stiffest over the
 /// spheres that can touch it. The adapters write these numbers into the script and the deck, so
@@ -230,8 +245,8 @@ impl Controller {
                 Some(WallControl::Velocity(v)) => *v,
                 Some(WallControl::Stress(target)) => {
                     let sv = servo.expect("validated: stress control needs a servo");
-                    let k = (0..3)
-                        .find(|&k| sp.walls[k].contains(&p))
+                    let k = sp
+                        .axis_of(p)
                         .expect("validated: controlled planes belong to the box");
                     let area = e[(k + 1) % 3] * e[(k + 2) % 3];
                     let sigma = stress_of(p).unwrap_or(0.0);

@@ -140,6 +140,13 @@ pub struct Specimen {
     pub walls: [[usize; 2]; 3],
 }
 
+impl Specimen {
+    /// The axis whose walls plane `p` is one of.
+    pub fn axis_of(&self, p: usize) -> Option<usize> {
+        (0..3).find(|&k| self.walls[k].contains(&p))
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum WallControl {
     /// Servo-controlled to this normal stress, Pa.

@@ -1184,31 +1184,23 @@ fn packing(setup: &Setup, plan: &Plan) -> String {
         env!("CARGO_PKG_VERSION")
     );
     s.push('\n');
-    let (mut lo, mut hi) = (
-        nalgebra::Vector3::repeat(f64::INFINITY),
-        nalgebra::Vector3::repeat(f64::NEG_INFINITY),
-    );
-    let mut rmax: f64 = 0.0;
-    for sp in &setup.spheres {
-        lo = lo.inf(&sp.position.add_scalar(-sp.radius));
-        hi = hi.sup(&sp.position.add_scalar(sp.radius));
-        rmax = rmax.max(sp.radius);
-    }
-    for p in &setup.planes {
-        lo = lo.inf(&p.point);
-        hi = hi.sup(&p.point);
-    }
+    let (lo, hi) = if plan.staged {
+        super::staged::domain(setup)
+    } else {
+        super::staged::bounds(setup)
+    };
+    let rmax = setup.spheres.iter().map(|s| s.radius).fold(0.0, f64::max);
     let _ = writeln!(s, "{} atoms", setup.spheres.len());
     let _ = writeln!(s, "{} atom types", plan.types.len());
     s.push('\n');
     for (k, c) in ["x", "y", "z"].iter().enumerate() {
-        if plan.staged {
-            let (dlo, dhi) = super::staged::domain(setup);
-            let _ = writeln!(s, "{} {} {c}lo {c}hi", num(dlo[k]), num(dhi[k]));
-            continue;
-        }
-        // Margin: the largest radius, at least 1 % of the extent; shrink-wrapping grows it.
-        let m = rmax.max(0.01 * (hi[k] - lo[k]));
+        // The staged domain is fixed and has its margin; otherwise the largest radius, at
+        // least 1 % of the extent (shrink-wrapping grows it).
+        let m = if plan.staged {
+            0.0
+        } else {
+            rmax.max(0.01 * (hi[k] - lo[k]))
+        };
         let _ = writeln!(s, "{} {} {c}lo {c}hi", num(lo[k] - m), num(hi[k] + m));
     }
     s.push_str("\nAtoms\n\n");

@@ -72,11 +72,8 @@ impl Expr<'_> {
             snap_force(w).to_string()
         }
     }
-    fn axis_of(&self, plane: usize) -> Option<usize> {
-        (0..3).find(|&k| self.sp.walls[k].contains(&plane))
-    }
     fn stress(&self, plane: usize) -> String {
-        let k = self.axis_of(plane).expect("specimen wall");
+        let k = self.sp.axis_of(plane).expect("specimen wall");
         format!("({}/{})", self.plane_force(plane), self.area(k))
     }
     fn mean_stress(&self, k: usize) -> String {
@@ -89,7 +86,7 @@ impl Expr<'_> {
     /// The servo's inward speed: gain·(σ_t − σ)·A/(R·max(n_c, 1)), clamped at ±max_speed.
     fn servo(&self, plane: usize, target: f64, response: f64) -> String {
         let sv = self.setup.servo.as_ref().expect("validated: a servo");
-        let k = self.axis_of(plane).expect("specimen wall");
+        let k = self.sp.axis_of(plane).expect("specimen wall");
         let n = snap_count(self.wall(plane));
         let raw = format!(
             "({}*({}-{})*{}/({}*({n}+({n}<1))))",
@@ -152,7 +149,7 @@ pub fn stl_name(w: &Wall) -> String {
     format!("{}.stl", w.id)
 }
 
-/// The box the planes span (and the spheres fill), m.
+/// The box the planes span and the spheres fill, m (also the non-staged packing's box).
 pub fn bounds(setup: &Setup) -> ([f64; 3], [f64; 3]) {
     let mut lo = [f64::INFINITY; 3];
     let mut hi = [f64::NEG_INFINITY; 3];
@@ -283,11 +280,7 @@ pub fn render(setup: &Setup, plan: &Plan, model: &str, out: &mut String) {
     line!("compute         csum all reduce sum c_cn");
     line!("compute         ke all ke");
     line!("compute         rot all erotate/sphere");
-    let solid: f64 = setup
-        .spheres
-        .iter()
-        .map(|s| 4.0 / 3.0 * std::f64::consts::PI * s.radius.powi(3))
-        .sum();
+    let solid = crate::dem::specimen::solid_volume(setup);
     let n = setup.spheres.len();
     let h0_initial = setup.planes[sp.walls[2][1]].point[2] - setup.planes[sp.walls[2][0]].point[2];
     // The stage index is an index-style variable advanced with `next`: redefining a variable
@@ -429,8 +422,7 @@ pub fn render(setup: &Setup, plan: &Plan, model: &str, out: &mut String) {
         } else {
             conds.join("*")
         };
-        // The core ends the stage once (n − n0)·dt ≥ max_time (to 1e-12).
-        let max_steps = (u.max_time / setup.dt * (1.0 - 1e-12)).ceil() as u64;
+        let max_steps = crate::dem::specimen::max_steps(setup, st);
         line!("variable        met{k} equal {met}");
         line!("variable        go{k} equal (step<${{stepnow}}+{max_steps})*(step<{total})");
         line!("label           stage{k}");

@@ -619,31 +619,16 @@ pub fn generate(setup: &Setup) -> Result<Generated> {
     // A pair without a tangential slot gets friction angle 0 below (the minimum of its two
     // materials' is 0), which caps its shear force at 0 whatever k_s and c_s it mixes: only
     // the pairs with a slot constrain them.
-    let sliding: Vec<_> = pairs
-        .iter()
-        .filter(|p| p.2.tangential.is_some())
-        .cloned()
-        .collect();
-    let tlist = |f: &dyn Fn(&ContactRule) -> f64| -> Vec<(usize, usize, f64)> {
-        sliding
+    let tlist = |f: &dyn Fn(&crate::dem::model::Tangential) -> f64| -> Vec<(usize, usize, f64)> {
+        pairs
             .iter()
-            .map(|(a, b, r, _, _)| (*a, *b, f(r)))
+            .filter_map(|(a, b, r, _, _)| r.tangential.map(|t| (*a, *b, f(&t))))
             .collect()
     };
-    let ks = series_values(
-        nm,
-        &tlist(&|r| r.tangential.map_or(0.0, |t| t.ks)),
-        "k_s",
-        &names,
-    )
-    .map_err(|e| unsupported(setup, e))?;
-    let cs = series_values(
-        nm,
-        &tlist(&|r| r.tangential.map_or(0.0, |t| t.cs)),
-        "c_s",
-        &names,
-    )
-    .map_err(|e| unsupported(setup, e))?;
+    let ks =
+        series_values(nm, &tlist(&|t| t.ks), "k_s", &names).map_err(|e| unsupported(setup, e))?;
+    let cs =
+        series_values(nm, &tlist(&|t| t.cs), "c_s", &names).map_err(|e| unsupported(setup, e))?;
     // Both Ip2s take the smaller friction angle of the two materials.
     let phi = min_values(
         nm,
@@ -1174,11 +1159,7 @@ fn staged_constants(setup: &Setup) -> String {
         r(sv.map_or(0.0, |v| v.gain)),
         r(sv.map_or(0.0, |v| v.max_speed))
     );
-    let solid: f64 = setup
-        .spheres
-        .iter()
-        .map(|s| 4.0 / 3.0 * std::f64::consts::PI * s.radius.powi(3))
-        .sum();
+    let solid = crate::dem::specimen::solid_volume(setup);
     let _ = writeln!(s, "SOLID = real('{}')  # Σ 4/3·π·r³, m³", r(solid));
     let _ = writeln!(s, "STAGES = [");
     for st in &setup.stages {
@@ -1204,8 +1185,7 @@ fn staged_constants(setup: &Setup) -> String {
             opt(st.until.stress_tolerance),
             opt(st.until.mean_speed_below),
             opt(st.until.axial_strain),
-            // The core ends a stage once (n − n0)·dt ≥ max_time (to 1e-12).
-            (st.until.max_time / setup.dt * (1.0 - 1e-12)).ceil() as u64
+            crate::dem::specimen::max_steps(setup, st)
         );
     }
     let _ = writeln!(s, "]");

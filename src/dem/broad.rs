@@ -146,12 +146,12 @@ impl PlaneList {
     }
 
     /// Rebuilds the lists if the pair list was rebuilt (`pair_builds` changed) or a plane moved
-    /// more than skin/2 since the last build. `planes` are (point, unit normal).
+    /// more than skin/2 since the last build.
     pub fn update(
         &mut self,
         pos: &[Vector3<f64>],
         radius: &[f64],
-        planes: &[(Vector3<f64>, Vector3<f64>)],
+        planes: &[crate::scene::Plane],
         pair_builds: u64,
     ) {
         let limit = 0.25 * self.skin * self.skin;
@@ -161,21 +161,21 @@ impl PlaneList {
             || planes
                 .iter()
                 .zip(&self.plane_at)
-                .any(|((p, _), q)| (p - q).norm_squared() > limit);
+                .any(|(p, q)| (p.point - q).norm_squared() > limit);
         if !stale {
             return;
         }
         let skin = self.skin;
         self.near = planes
             .par_iter()
-            .map(|(point, normal)| {
+            .map(|p| {
                 (0..pos.len())
-                    .filter(|&b| radius[b] - (pos[b] - point).dot(normal) > -skin)
+                    .filter(|&b| radius[b] - (pos[b] - p.point).dot(&p.normal) > -skin)
                     .map(|b| b as u32)
                     .collect()
             })
             .collect();
-        self.plane_at = planes.iter().map(|(p, _)| *p).collect();
+        self.plane_at = planes.iter().map(|p| p.point).collect();
         self.pair_builds = pair_builds;
         self.builds += 1;
     }
@@ -324,10 +324,16 @@ mod tests {
                 Vector3::new(rng.next_f64(), rng.next_f64(), rng.next_f64()) - Vector3::repeat(0.5)
             })
             .collect();
+        let plane = |point: [f64; 3], normal: [f64; 3]| crate::scene::Plane {
+            name: String::new(),
+            material: 0,
+            point: Vector3::from(point),
+            normal: Vector3::from(normal),
+        };
         let mut planes = vec![
-            (Vector3::new(0.0, 0.0, 0.0), Vector3::new(1.0, 0.0, 0.0)),
-            (Vector3::new(5.0, 0.0, 0.0), Vector3::new(-1.0, 0.0, 0.0)),
-            (Vector3::new(0.0, 0.0, 0.0), Vector3::new(0.0, 0.0, 1.0)),
+            plane([0.0, 0.0, 0.0], [1.0, 0.0, 0.0]),
+            plane([5.0, 0.0, 0.0], [-1.0, 0.0, 0.0]),
+            plane([0.0, 0.0, 0.0], [0.0, 0.0, 1.0]),
         ];
         let mut pairs = NeighbourList::new(0.05);
         let mut list = PlaneList::new(0.05);
@@ -336,13 +342,13 @@ mod tests {
             for (p, v) in pos.iter_mut().zip(&vel) {
                 *p += v * 0.01;
             }
-            for (point, normal) in planes.iter_mut() {
-                *point += *normal * 0.012; // faster than any sphere
+            for p in planes.iter_mut() {
+                p.point += p.normal * 0.012; // faster than any sphere
             }
             pairs.touching(&pos, &radius, &mut scratch);
             list.update(&pos, &radius, &planes, pairs.builds);
-            for (k, (point, normal)) in planes.iter().enumerate() {
-                let touch = |b: usize| radius[b] - (pos[b] - point).dot(normal) > 0.0;
+            for (k, p) in planes.iter().enumerate() {
+                let touch = |b: usize| radius[b] - (pos[b] - p.point).dot(&p.normal) > 0.0;
                 let listed: Vec<usize> = list.near[k]
                     .iter()
                     .map(|&b| b as usize)

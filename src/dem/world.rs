@@ -374,9 +374,12 @@ impl World {
 
         // Sphere–plane contacts, keyed (plane, sphere): the touching ones found in parallel
         // (fixed chunks, concatenated in order), then merged with the old ones like the pairs.
-        let planes: Vec<(V3, V3)> = self.planes.iter().map(|p| (p.point, p.normal)).collect();
-        self.plane_list
-            .update(&self.pos, &self.radius, &planes, self.neighbours.builds);
+        self.plane_list.update(
+            &self.pos,
+            &self.radius,
+            &self.planes,
+            self.neighbours.builds,
+        );
         let this = &*self;
         let touching: Vec<Vec<(u32, u32)>> = self
             .plane_list

@@ -11,7 +11,7 @@ use crate::adapters::{liggghts, yade, AdapterOptions};
 use crate::error::Result;
 use crate::run::{run_core, RunOptions};
 use crate::scene::Setup;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 /// One measured configuration.
 #[derive(Debug, Clone)]
@@ -50,14 +50,12 @@ pub fn bench(setup: &Setup, engines: &[String], timeout: Duration) -> Vec<Row> {
                 threads: Some(workers),
                 ..Default::default()
             };
-            let start = Instant::now();
             let r = run_core(setup, &opts);
-            let wall = start.elapsed().as_secs_f64();
             rows.push(Row {
                 engine: "crossdem".into(),
                 workers,
                 steps,
-                wall_s: r.as_ref().ok().map(|(_, s)| s.run.wall_time_s.min(wall)),
+                wall_s: r.as_ref().ok().map(|(_, s)| s.run.wall_time_s),
                 failure: r.err().map(|e| e.to_string()),
             });
         }

@@ -538,8 +538,12 @@ fn student_two_sided_tail(t: f64, nu: f64) -> f64 {
 /// at the stated one (for 3 vs 3 seeds: 6.6 instead of 3).
 pub fn student_quantile(sigmas: f64, nu: f64) -> f64 {
     // The normal tail P(|Z| > sigmas) = erfc(sigmas/√2), as Student's with ν → ∞.
-    let p = student_two_sided_tail(sigmas, 1e12);
-    let (mut lo, mut hi) = (sigmas, 1e4);
+    student_two_sided_quantile(student_two_sided_tail(sigmas, 1e12), nu)
+}
+
+/// The t with P(|T| > t) = p for `nu` degrees of freedom (bisection; the tail falls with t).
+fn student_two_sided_quantile(p: f64, nu: f64) -> f64 {
+    let (mut lo, mut hi) = (0.0, 1e4);
     for _ in 0..200 {
         let mid = 0.5 * (lo + hi);
         if student_two_sided_tail(mid, nu) > p {
@@ -658,18 +662,7 @@ mod tests {
     /// and the 3σ-equivalent (two-sided 0.27 %) tends to 3 as the degrees of freedom grow.
     #[test]
     fn student_quantiles_match_the_tables() {
-        let two_sided = |p: f64, nu: f64| {
-            let (mut lo, mut hi) = (0.0, 1e4);
-            for _ in 0..200 {
-                let mid = 0.5 * (lo + hi);
-                if student_two_sided_tail(mid, nu) > p {
-                    lo = mid
-                } else {
-                    hi = mid
-                }
-            }
-            0.5 * (lo + hi)
-        };
+        let two_sided = student_two_sided_quantile;
         assert!((two_sided(0.05, 10.0) - 2.228139).abs() < 1e-5);
         assert!((two_sided(0.01, 4.0) - 4.604095).abs() < 1e-5);
         assert!((student_quantile(3.0, 1e6) - 3.0).abs() < 1e-4);

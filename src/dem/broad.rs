@@ -218,6 +218,8 @@ fn pairs_within(pos: &[Vector3<f64>], radius: &[f64], skin: f64, out: &mut Vec<(
 pub struct NeighbourList {
     skin: f64,
     listed: Vec<(u32, u32)>,
+    /// Scratch of `touching`: the touching pairs of each chunk of `listed`.
+    filtered: Vec<Vec<(u32, u32)>>,
     built_at: Vec<Vector3<f64>>,
     /// How many times the list was built (for the stage report).
     pub builds: u64,
@@ -232,41 +234,61 @@ impl NeighbourList {
         }
     }
 
-    fn stale(&self, pos: &[Vector3<f64>]) -> bool {
+    fn stale(&self, pos: &[Vector3<f64>], moved: Option<f64>) -> bool {
         if self.built_at.len() != pos.len() {
             return true;
         }
         let limit = 0.25 * self.skin * self.skin; // (skin/2)²
-        pos.par_iter()
-            .zip(self.built_at.par_iter())
-            .any(|(p, q)| (p - q).norm_squared() > limit)
+        match moved {
+            Some(m) => m > limit,
+            None => pos
+                .par_iter()
+                .zip(self.built_at.par_iter())
+                .any(|(p, q)| (p - q).norm_squared() > limit),
+        }
+    }
+
+    /// The positions at the last build (empty before the first).
+    pub fn built_at(&self) -> &[Vector3<f64>] {
+        &self.built_at
     }
 
     /// The touching pairs at `pos`, sorted by (i, j): the same set `touching_pairs` finds.
-    pub fn touching(&mut self, pos: &[Vector3<f64>], radius: &[f64], out: &mut Vec<(u32, u32)>) {
-        if self.stale(pos) {
+    /// `moved`, when the caller has it, is the largest squared displacement of a sphere since
+    /// the last build ([`NeighbourList::built_at`]), which spares a pass over the spheres.
+    pub fn touching(
+        &mut self,
+        pos: &[Vector3<f64>],
+        radius: &[f64],
+        moved: Option<f64>,
+        out: &mut Vec<(u32, u32)>,
+    ) {
+        if self.stale(pos, moved) {
             pairs_within(pos, radius, self.skin, &mut self.listed);
             self.built_at.clear();
             self.built_at.extend_from_slice(pos);
             self.builds += 1;
         }
-        let chunks: Vec<Vec<(u32, u32)>> = self
-            .listed
+        // Per-chunk buffers kept between steps: the filter allocates nothing.
+        let chunks = self.listed.len().div_ceil(8 * CHUNK);
+        self.filtered.resize_with(chunks, Vec::new);
+        self.listed
             .par_chunks(8 * CHUNK)
-            .map(|c| {
-                c.iter()
-                    .filter(|&&(i, j)| {
-                        let (i, j) = (i as usize, j as usize);
-                        let r = radius[i] + radius[j];
-                        (pos[j] - pos[i]).norm_squared() < r * r
-                    })
-                    .copied()
-                    .collect()
-            })
-            .collect();
+            .zip(self.filtered.par_iter_mut())
+            .for_each(|(c, kept)| {
+                kept.clear();
+                kept.reserve(c.len());
+                for &(i, j) in c {
+                    let (a, b) = (i as usize, j as usize);
+                    let r = radius[a] + radius[b];
+                    if (pos[b] - pos[a]).norm_squared() < r * r {
+                        kept.push((i, j));
+                    }
+                }
+            });
         out.clear();
-        for c in chunks {
-            out.extend_from_slice(&c);
+        for c in &self.filtered[..chunks] {
+            out.extend_from_slice(c);
         }
     }
 }
@@ -345,7 +367,7 @@ mod tests {
             for p in planes.iter_mut() {
                 p.point += p.normal * 0.012; // faster than any sphere
             }
-            pairs.touching(&pos, &radius, &mut scratch);
+            pairs.touching(&pos, &radius, None, &mut scratch);
             list.update(&pos, &radius, &planes, pairs.builds);
             for (k, p) in planes.iter().enumerate() {
                 let touch = |b: usize| radius[b] - (pos[b] - p.point).dot(&p.normal) > 0.0;
@@ -385,7 +407,7 @@ mod tests {
             for (p, v) in pos.iter_mut().zip(&vel) {
                 *p += v * 0.01;
             }
-            list.touching(&pos, &radius, &mut a);
+            list.touching(&pos, &radius, None, &mut a);
             touching_pairs(&pos, &radius, &mut b);
             assert_eq!(a, b);
         }

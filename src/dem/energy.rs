@@ -51,6 +51,17 @@ pub struct ContactEnergy {
 }
 
 impl ContactEnergy {
+    /// Adds another contact's terms (a block's sum, in contact order).
+    pub fn add(&mut self, o: &ContactEnergy) {
+        self.el_normal += o.el_normal;
+        self.el_tangential += o.el_tangential;
+        self.el_rolling += o.el_rolling;
+        self.diss_normal += o.diss_normal;
+        self.diss_tangential_dashpot += o.diss_tangential_dashpot;
+        self.diss_tangential_slip += o.diss_tangential_slip;
+        self.diss_rolling += o.diss_rolling;
+    }
+
     pub fn add_to(&self, e: &mut Energy) {
         e.el_normal += self.el_normal;
         e.el_tangential += self.el_tangential;

@@ -46,12 +46,12 @@ pub struct SpringHistory {
     pub dash_prev: V3,
     /// Elastic energy at the previous step.
     pub e_prev: f64,
-    /// Contact normal at the previous step (for the `rotate` convention).
-    pub n_prev: V3,
 }
 
-/// Typed per-contact history: a slot that is absent has none.
-#[derive(Debug, Default, Clone, Copy, PartialEq)]
+/// Typed per-contact history: a slot that is absent has none. The rolling spring's lives out of
+/// line: every contact is read and written every step, and an inline empty slot would still be
+/// carried through the cache by every contact of a scene without rolling resistance (most).
+#[derive(Debug, Default, Clone, PartialEq)]
 pub struct History {
     /// Dissipative part of the normal force at the previous step (total minus elastic).
     pub normal_diss_prev: f64,
@@ -70,15 +70,12 @@ pub struct History {
     pub arm_a_prev: f64,
     pub arm_b_prev: f64,
     pub tangential: Option<SpringHistory>,
-    pub rolling: Option<SpringHistory>,
+    pub rolling: Option<Box<SpringHistory>>,
 }
 
 impl History {
     pub fn new(p: &PairParams, n: V3) -> History {
-        let fresh = SpringHistory {
-            n_prev: n,
-            ..Default::default()
-        };
+        let fresh = SpringHistory::default();
         History {
             normal_diss_prev: 0.0,
             fn_prev: 0.0,
@@ -88,7 +85,7 @@ impl History {
             arm_a_prev: 0.0,
             arm_b_prev: 0.0,
             tangential: p.tangential.map(|_| fresh),
-            rolling: p.rolling.map(|_| fresh),
+            rolling: p.rolling.map(|_| Box::new(fresh)),
         }
     }
 }
@@ -134,20 +131,20 @@ pub struct StepContext {
     pub rolling_history: RollingHistory,
 }
 
-/// Carries a history vector into the current tangent plane.
-fn follow_normal(h: &mut SpringHistory, n: V3, k: &Kinematics, ctx: &StepContext) {
+/// Carries a history vector from the previous normal `n_prev` into the current tangent plane.
+/// (The previous normal is the contact's, [`History::n_prev`]: one copy serves both springs.)
+fn follow_normal(h: &mut SpringHistory, n_prev: V3, n: V3, k: &Kinematics, ctx: &StepContext) {
     match ctx.history {
         HistoryUpdate::Project => h.s -= n * h.s.dot(&n),
         HistoryUpdate::Rotate => {
             // First-order rotation taking the old normal onto the new one, then the twist by
             // the mean spin about the normal.
-            let tilt = h.n_prev.cross(&n);
+            let tilt = n_prev.cross(&n);
             h.s -= h.s.cross(&tilt);
             let twist = n * (0.5 * (k.w_a + k.w_b).dot(&n) * ctx.dt);
             h.s -= h.s.cross(&twist);
         }
     }
-    h.n_prev = n;
 }
 
 /// Trapezoidal dissipation of a spring–slider slot: what its work did not put into the spring.
@@ -188,6 +185,7 @@ pub fn evaluate(
     ctx: &StepContext,
 ) -> Response {
     let n = g.n;
+    let n_prev = h.n_prev;
     let mut energy = ContactEnergy::default();
 
     // Normal spring.
@@ -233,7 +231,7 @@ pub fn evaluate(
 
     // Tangential spring, dashpot and Coulomb slider.
     if let (Some(t), Some(th)) = (p.tangential, h.tangential.as_mut()) {
-        follow_normal(th, n, k, ctx);
+        follow_normal(th, n_prev, n, k, ctx);
         let vt = k.v_rel - n * k.v_rel.dot(&n);
         if ctx.update_history {
             th.s += vt * ctx.dt;
@@ -266,7 +264,7 @@ pub fn evaluate(
     // Rolling spring and slider (Iwashita–Oda), acting on the relative rolling of a on b.
     if let (Some(r), Some(rh)) = (p.rolling, h.rolling.as_mut()) {
         if ctx.rolling_history == RollingHistory::AsTangential {
-            follow_normal(rh, n, k, ctx);
+            follow_normal(rh, n_prev, n, k, ctx);
         }
         let wr = k.w_roll - n * k.w_roll.dot(&n);
         let mut s = rh.s + wr * ctx.dt;

@@ -21,12 +21,71 @@ struct Contact {
     a: u32,
     b: u32,
     params: PairParams,
+    /// (Its `n_prev`, the normal at the last evaluation, is what the `turn` guard compares
+    /// with: a pair's that turns past 90° in one step tunnelled.)
     history: History,
-    /// The normal at the last evaluation: a pair's that turns past 90° in one step tunnelled.
-    n: V3,
     /// What the accurate scheme needs from the previous evaluation; `None` under the default,
     /// so that the default's contacts stay as small as they were (they are moved every step).
     edge: Option<Box<Edge>>,
+}
+
+impl Contact {
+    /// The accurate scheme's correction at the last evaluation (none under the default).
+    fn kick(&self) -> Kick {
+        self.edge.as_deref().map_or(Kick::default(), |e| e.kick)
+    }
+}
+
+/// What a sphere pair's law does to its two bodies at one evaluation: all the per-sphere sum
+/// needs (a receives −force_b).
+#[derive(Debug, Default, Clone, Copy)]
+struct Push {
+    force_b: V3,
+    torque_a: V3,
+    torque_b: V3,
+}
+
+/// Spheres per block of the integrator's passes (a fixed block: see [`BLOCK`]).
+const SPHERE_BLOCK: usize = 512;
+
+/// Sphere pairs per block of the law pass: fixed, so that the blocks' sums do not depend on
+/// the thread count; large enough that a block is worth a hand-off between threads.
+const BLOCK: usize = 256;
+
+/// A block's energy and the guards' worst values over it, in contact order.
+#[derive(Debug, Clone, Copy)]
+struct BlockSum {
+    energy: ContactEnergy,
+    over: f64,
+    over_at: usize,
+    turn: f64,
+    turn_at: usize,
+}
+
+impl Default for BlockSum {
+    fn default() -> BlockSum {
+        BlockSum {
+            energy: ContactEnergy::default(),
+            over: f64::NEG_INFINITY,
+            over_at: 0,
+            turn: 1.0,
+            turn_at: 0,
+        }
+    }
+}
+
+impl BlockSum {
+    /// Contact `i`'s share; the first contact of the largest overlap and of the smallest
+    /// cosine is kept, as a serial pass over all contacts would keep it.
+    fn note(&mut self, i: usize, overlap: f64, turn: f64, e: &ContactEnergy) {
+        if overlap > self.over {
+            (self.over, self.over_at) = (overlap, i);
+        }
+        if turn < self.turn {
+            (self.turn, self.turn_at) = (turn, i);
+        }
+        self.energy.add(e);
+    }
 }
 
 /// The accurate scheme's memory of a contact's previous evaluation, from which it locates a
@@ -43,10 +102,12 @@ struct Edge {
     diss: f64,
     /// The contact's force and torques.
     r: Kick,
+    /// This evaluation's correction, for the closing half kick only.
+    kick: Kick,
 }
 
 impl Edge {
-    fn of(g: &Geometry, p: &PairParams, dd_sync: f64, r: &Response) -> Edge {
+    fn of(g: &Geometry, p: &PairParams, dd_sync: f64, r: &Response, kick: Kick) -> Edge {
         Edge {
             fresh: false,
             delta: g.delta,
@@ -57,6 +118,7 @@ impl Edge {
                 torque_a: r.torque_a,
                 torque_b: r.torque_b,
             },
+            kick,
         }
     }
 }
@@ -176,7 +238,18 @@ pub struct World {
     plane_list: broad::PlaneList,
     // Per-step scratch, kept to avoid reallocating.
     candidates: Vec<(u32, u32)>,
-    responses: Vec<Response>,
+    /// Each plane's touching (plane, sphere) keys.
+    plane_touching: Vec<Vec<(u32, u32)>>,
+    /// The pairs' pushes at the last evaluation, in the order of `pairs`.
+    pushes: Vec<Push>,
+    /// The plane contacts' responses at the last evaluation, in the order of `walls`.
+    wall_resp: Vec<Response>,
+    blocks: Vec<BlockSum>,
+    /// Each sphere's pair contacts, in contact order: sphere i's are
+    /// `adj[adj_start[i]..adj_start[i + 1]]`, each `2·index + 1` where the sphere is the
+    /// contact's b and `2·index` where it is its a. Rebuilt when the pair list changes.
+    adj_start: Vec<u32>,
+    adj: Vec<u32>,
     findings: Findings,
     integrator: Integrator,
     /// Accurate scheme only (empty otherwise): the synchronous velocities predicted for the end
@@ -185,8 +258,6 @@ pub struct World {
     omega_sync: Vec<V3>,
     kick_force: Vec<V3>,
     kick_torque: Vec<V3>,
-    /// Each contact's correction at the last evaluation, in the order of `responses`.
-    kicks: Vec<Kick>,
 }
 
 impl World {
@@ -237,14 +308,18 @@ impl World {
             // The pair list's skin: it must not be larger (see PlaneList).
             plane_list: broad::PlaneList::new(skin),
             candidates: Vec::new(),
-            responses: Vec::new(),
+            plane_touching: Vec::new(),
+            pushes: Vec::new(),
+            wall_resp: Vec::new(),
+            blocks: Vec::new(),
+            adj_start: vec![0; s.len() + 1],
+            adj: Vec::new(),
             findings: Findings::default(),
             integrator: setup.integrator,
             vel_sync: Vec::new(),
             omega_sync: Vec::new(),
             kick_force: Vec::new(),
             kick_torque: Vec::new(),
-            kicks: Vec::new(),
         };
         if w.integrator == Integrator::Accurate {
             // At t = 0 the velocities are synchronous already.
@@ -260,8 +335,8 @@ impl World {
             history: w.conventions.tangential_history,
             rolling_history: w.conventions.rolling_history,
         };
-        w.compute_forces(&ctx);
-        w.check_finite()?;
+        w.compute_forces(&ctx, None);
+        w.check_finite(w.first_non_finite())?;
         Ok(w)
     }
 
@@ -296,13 +371,12 @@ impl World {
     /// the volume it holds, this is the Love–Weber stress; it equals the boundary stress when
     /// every sphere is in equilibrium (no inertia, no gravity).
     pub fn love_weber_sum(&self) -> nalgebra::Matrix3<f64> {
-        let (pair_resp, wall_resp) = self.responses.split_at(self.pairs.len());
         let mut s = nalgebra::Matrix3::zeros();
-        for (c, r) in self.pairs.iter().zip(pair_resp) {
+        for (c, r) in self.pairs.iter().zip(&self.pushes) {
             let (a, b) = (c.a as usize, c.b as usize);
             s += (self.pos[b] - self.pos[a]) * r.force_b.transpose();
         }
-        for (c, r) in self.walls.iter().zip(wall_resp) {
+        for (c, r) in self.walls.iter().zip(&self.wall_resp) {
             let (p, b) = (c.a as usize, c.b as usize);
             // The branch to the foot on the plane (R − δ), not to the overlap's midpoint: the
             // box's stress is the walls', so that is where the boundary forces act.
@@ -316,16 +390,19 @@ impl World {
     /// velocity v_{n+1/2}, exactly as LIGGGHTS' `fix nve/sphere` and YADE's leapfrog do.
     pub fn step(&mut self) -> Result<()> {
         let t0 = Instant::now();
-        self.half_kick();
         let accurate = self.integrator == Integrator::Accurate;
-        if accurate {
-            self.predict_sync();
-        }
         let dt = self.dt;
-        self.pos
-            .par_iter_mut()
-            .zip(self.vel.par_iter())
-            .for_each(|(x, v)| *x += v * dt);
+        let moved = if accurate {
+            self.half_kick();
+            self.predict_sync();
+            self.pos
+                .par_iter_mut()
+                .zip(self.vel.par_iter())
+                .for_each(|(x, v)| *x += v * dt);
+            None
+        } else {
+            Some(self.kick_drift())
+        };
         let moving = self.plane_speed.iter().any(|&v| v != 0.0);
         let force_before = moving.then(|| self.plane_force.clone());
         for (p, v) in self.planes.iter_mut().zip(&self.plane_speed) {
@@ -340,7 +417,7 @@ impl World {
             history: self.conventions.tangential_history,
             rolling_history: self.conventions.rolling_history,
         };
-        self.compute_forces(&ctx);
+        self.compute_forces(&ctx, moved);
         if let Some(before) = force_before {
             // A plane moves at constant speed through the step while its force goes from F_n
             // to F_{n+1}: the trapezoid, the same quadrature as the dissipated work.
@@ -350,14 +427,110 @@ impl World {
         }
 
         let t1 = Instant::now();
-        if accurate {
+        let bad = if accurate {
             self.closing_kick_accurate();
+            self.first_non_finite()
         } else {
-            self.half_kick();
-        }
+            self.closing_kick()
+        };
         self.step += 1;
         self.timers.integrate += t1.elapsed();
-        self.check_finite()
+        self.check_finite(bad)
+    }
+
+    /// The default scheme's opening half kick and drift, one pass over the spheres: v and ω
+    /// kicked to the half step, x moved to t_{n+1}. Returns the largest squared displacement
+    /// since the neighbour list's build (infinite before the first), which the list's
+    /// staleness test needs: a maximum, so the same whatever the thread count.
+    fn kick_drift(&mut self) -> f64 {
+        let (h, dt, g) = (0.5 * self.dt, self.dt, self.gravity);
+        let n = self.pos.len();
+        if self.neighbours.built_at().len() != n {
+            // No list built yet (World::new builds it): it is stale whatever moved.
+            self.half_kick();
+            self.pos
+                .par_iter_mut()
+                .zip(self.vel.par_iter())
+                .for_each(|(x, v)| *x += v * dt);
+            return f64::INFINITY;
+        }
+        let built = self.neighbours.built_at();
+        self.pos
+            .par_chunks_mut(SPHERE_BLOCK)
+            .zip(self.vel.par_chunks_mut(SPHERE_BLOCK))
+            .zip(self.omega.par_chunks_mut(SPHERE_BLOCK))
+            .zip(self.force.par_chunks(SPHERE_BLOCK))
+            .zip(self.torque.par_chunks(SPHERE_BLOCK))
+            .zip(self.inv_mass.par_chunks(SPHERE_BLOCK))
+            .zip(self.inv_inertia.par_chunks(SPHERE_BLOCK))
+            .zip(built.par_chunks(SPHERE_BLOCK))
+            .map(|(((((((xs, vs), ws), fs), ts), ims), iis), bs)| {
+                let mut moved = 0.0f64;
+                for (((((((x, v), w), f), t), im), ii), b) in xs
+                    .iter_mut()
+                    .zip(vs)
+                    .zip(ws)
+                    .zip(fs)
+                    .zip(ts)
+                    .zip(ims)
+                    .zip(iis)
+                    .zip(bs)
+                {
+                    // Gravity acts on what moves; a fixed sphere (zero inverse mass) stays.
+                    if *im > 0.0 {
+                        *v += (f * *im + g) * h;
+                    }
+                    *w += t * (ii * h);
+                    *x += *v * dt;
+                    moved = moved.max((*x - b).norm_squared());
+                }
+                moved
+            })
+            .reduce(|| 0.0, f64::max)
+    }
+
+    /// The default scheme's closing half kick, with the finiteness check of the step in the
+    /// same pass: the first sphere (lowest index) whose position or velocity is not finite.
+    fn closing_kick(&mut self) -> Option<usize> {
+        let (h, g) = (0.5 * self.dt, self.gravity);
+        self.vel
+            .par_chunks_mut(SPHERE_BLOCK)
+            .zip(self.omega.par_chunks_mut(SPHERE_BLOCK))
+            .zip(self.pos.par_chunks(SPHERE_BLOCK))
+            .zip(self.force.par_chunks(SPHERE_BLOCK))
+            .zip(self.torque.par_chunks(SPHERE_BLOCK))
+            .zip(self.inv_mass.par_chunks(SPHERE_BLOCK))
+            .zip(self.inv_inertia.par_chunks(SPHERE_BLOCK))
+            .enumerate()
+            .map(|(k, ((((((vs, ws), xs), fs), ts), ims), iis))| {
+                let mut bad = None;
+                for (j, ((((((v, w), x), f), t), im), ii)) in vs
+                    .iter_mut()
+                    .zip(ws)
+                    .zip(xs)
+                    .zip(fs)
+                    .zip(ts)
+                    .zip(ims)
+                    .zip(iis)
+                    .enumerate()
+                {
+                    if *im > 0.0 {
+                        *v += (f * *im + g) * h;
+                    }
+                    *w += t * (ii * h);
+                    let finite = x.x.is_finite()
+                        & x.y.is_finite()
+                        & x.z.is_finite()
+                        & v.x.is_finite()
+                        & v.y.is_finite()
+                        & v.z.is_finite();
+                    if !finite && bad.is_none() {
+                        bad = Some(k * SPHERE_BLOCK + j);
+                    }
+                }
+                bad
+            })
+            .reduce(|| None, |a, b| a.or(b))
     }
 
     fn half_kick(&mut self) {
@@ -409,10 +582,14 @@ impl World {
         }
     }
 
-    fn check_finite(&self) -> Result<()> {
-        let bad = self.pos.iter().zip(&self.vel).position(|(x, v)| {
+    /// The first sphere whose position or velocity is not finite.
+    fn first_non_finite(&self) -> Option<usize> {
+        self.pos.iter().zip(&self.vel).position(|(x, v)| {
             !(x.iter().all(|c| c.is_finite()) && v.iter().all(|c| c.is_finite()))
-        });
+        })
+    }
+
+    fn check_finite(&self, bad: Option<usize>) -> Result<()> {
         match bad {
             None => Ok(()),
             Some(i) => Err(Error::Diverged {
@@ -517,11 +694,11 @@ impl World {
     }
 
     /// Broad phase, history merge, laws and scatter at the current positions.
-    fn compute_forces(&mut self, ctx: &StepContext) {
+    fn compute_forces(&mut self, ctx: &StepContext, moved: Option<f64>) {
         let t0 = Instant::now();
         let mut candidates = std::mem::take(&mut self.candidates);
         self.neighbours
-            .touching(&self.pos, &self.radius, &mut candidates);
+            .touching(&self.pos, &self.radius, moved, &mut candidates);
         let t1 = Instant::now();
         self.timers.broad += t1 - t0;
 
@@ -531,7 +708,7 @@ impl World {
         let mut found = Findings::default();
         let mut ending = Vec::new();
         let old = std::mem::take(&mut self.pairs);
-        let mut pairs = self.merge(
+        let (mut pairs, pairs_changed) = self.merge(
             old,
             candidates.iter().copied(),
             false,
@@ -549,21 +726,24 @@ impl World {
             &self.planes,
             self.neighbours.builds,
         );
+        let mut touching = std::mem::take(&mut self.plane_touching);
+        touching.resize_with(self.planes.len(), Vec::new);
         let this = &*self;
-        let touching: Vec<Vec<(u32, u32)>> = self
-            .plane_list
+        this.plane_list
             .near
             .par_iter()
+            .zip(touching.par_iter_mut())
             .enumerate()
-            .map(|(p, near)| {
-                near.iter()
-                    .filter(|&&b| this.wall_geometry(p, b as usize).delta > 0.0)
-                    .map(|&b| (p as u32, b))
-                    .collect()
-            })
-            .collect();
+            .for_each(|(p, (near, t))| {
+                t.clear();
+                t.extend(
+                    near.iter()
+                        .filter(|&&b| this.wall_geometry(p, b as usize).delta > 0.0)
+                        .map(|&b| (p as u32, b)),
+                );
+            });
         let old = std::mem::take(&mut self.walls);
-        let mut walls = self.merge(
+        let (mut walls, _) = self.merge(
             old,
             touching.iter().flatten().copied(),
             true,
@@ -576,68 +756,88 @@ impl World {
         self.timers.narrow += t2 - t1;
 
         // Laws, in parallel; each contact owns its history, so the result is independent of
-        // the thread count.
-        let mut responses = std::mem::take(&mut self.responses);
-        let mut kicks = std::mem::take(&mut self.kicks);
+        // the thread count. The pairs go in fixed blocks of BLOCK contacts, each summing its
+        // energy and the guards' worst values in contact order, the blocks then combined in
+        // block order: the same sums whatever thread took which block.
+        let mut pushes = std::mem::take(&mut self.pushes);
+        let mut wall_resp = std::mem::take(&mut self.wall_resp);
+        let mut blocks = std::mem::take(&mut self.blocks);
+        let accurate = self.integrator == Integrator::Accurate;
+        pushes.resize(pairs.len(), Push::default());
         let this = &*self;
-        if this.integrator == Integrator::Accurate {
-            let mut both = Vec::with_capacity(pairs.len() + walls.len());
-            pairs
-                .par_iter_mut()
-                .map(|c| {
+        pairs
+            .par_chunks_mut(BLOCK)
+            .zip(pushes.par_chunks_mut(BLOCK))
+            .enumerate()
+            .map(|(k, (cs, ps))| {
+                let mut sum = BlockSum::default();
+                for (i, (c, p)) in cs.iter_mut().zip(ps.iter_mut()).enumerate() {
                     let (a, b) = (c.a as usize, c.b as usize);
                     let g = this.pair_geometry(a, b);
-                    let k = this.pair_kinematics(a, b, &g);
-                    let (mut r, kick) = evaluate_accurate(c, &g, &k, ctx);
-                    r.overlap = g.delta / this.radius[a].min(this.radius[b]);
-                    r.turn = c.n.dot(&g.n);
-                    c.n = g.n;
-                    (r, kick)
-                })
-                .chain(walls.par_iter_mut().map(|c| {
-                    let (p, b) = (c.a as usize, c.b as usize);
-                    let g = this.wall_geometry(p, b);
-                    let k = this.wall_kinematics(p, b, &g);
-                    let (mut r, kick) = evaluate_accurate(c, &g, &k, ctx);
-                    r.overlap = g.delta / this.radius[b];
-                    (r, kick)
-                }))
-                .collect_into_vec(&mut both);
-            responses.clear();
-            kicks.clear();
-            for (r, k) in both.drain(..) {
-                responses.push(r);
-                kicks.push(k);
-            }
-        } else {
-            pairs
-                .par_iter_mut()
-                .map(|c| {
-                    let (a, b) = (c.a as usize, c.b as usize);
-                    let g = this.pair_geometry(a, b);
-                    let k = this.pair_kinematics(a, b, &g);
-                    let mut r = law::evaluate(&g, &k, &c.params, &mut c.history, ctx);
-                    r.overlap = g.delta / this.radius[a].min(this.radius[b]);
-                    r.turn = c.n.dot(&g.n);
-                    c.n = g.n;
-                    r
-                })
-                .chain(walls.par_iter_mut().map(|c| {
-                    let (p, b) = (c.a as usize, c.b as usize);
-                    let g = this.wall_geometry(p, b);
-                    let k = this.wall_kinematics(p, b, &g);
-                    let mut r = law::evaluate(&g, &k, &c.params, &mut c.history, ctx);
-                    r.overlap = g.delta / this.radius[b];
-                    r
-                }))
-                .collect_into_vec(&mut responses);
-        }
+                    let kin = this.pair_kinematics(a, b, &g);
+                    // The cosine of the normal's turn since the last evaluation (the
+                    // history's normal is that evaluation's).
+                    let turn = c.history.n_prev.dot(&g.n);
+                    let r = if accurate {
+                        evaluate_accurate(c, &g, &kin, ctx)
+                    } else {
+                        law::evaluate(&g, &kin, &c.params, &mut c.history, ctx)
+                    };
+                    let overlap = g.delta / this.radius[a].min(this.radius[b]);
+                    sum.note(k * BLOCK + i, overlap, turn, &r.energy);
+                    *p = Push {
+                        force_b: r.force_b,
+                        torque_a: r.torque_a,
+                        torque_b: r.torque_b,
+                    };
+                }
+                sum
+            })
+            .collect_into_vec(&mut blocks);
+        walls
+            .par_iter_mut()
+            .map(|c| {
+                let (p, b) = (c.a as usize, c.b as usize);
+                let g = this.wall_geometry(p, b);
+                let kin = this.wall_kinematics(p, b, &g);
+                let mut r = if accurate {
+                    evaluate_accurate(c, &g, &kin, ctx)
+                } else {
+                    law::evaluate(&g, &kin, &c.params, &mut c.history, ctx)
+                };
+                r.overlap = g.delta / this.radius[b];
+                r
+            })
+            .collect_into_vec(&mut wall_resp);
         let t3 = Instant::now();
         self.timers.laws += t3 - t2;
 
-        // Scatter in contact order: a fixed summation order makes the sums bit-identical.
-        self.force.iter_mut().for_each(|f| *f = V3::zeros());
-        self.torque.iter_mut().for_each(|t| *t = V3::zeros());
+        if pairs_changed {
+            self.index_pairs(&pairs);
+        }
+        // Each sphere sums its own contacts' pushes in contact order: the order the serial
+        // scatter over the contacts added them in, so the sums are that scatter's, bit for
+        // bit, and independent of the thread count.
+        let (start, adj) = (&self.adj_start, &self.adj);
+        self.force
+            .par_iter_mut()
+            .zip(self.torque.par_iter_mut())
+            .enumerate()
+            .for_each(|(i, (f, t))| {
+                let (mut fi, mut ti) = (V3::zeros(), V3::zeros());
+                for &e in &adj[start[i] as usize..start[i + 1] as usize] {
+                    let p = &pushes[(e >> 1) as usize];
+                    if e & 1 == 1 {
+                        fi += p.force_b;
+                        ti += p.torque_b;
+                    } else {
+                        fi -= p.force_b;
+                        ti += p.torque_a;
+                    }
+                }
+                *f = fi;
+                *t = ti;
+            });
         self.plane_force.iter_mut().for_each(|f| *f = 0.0);
         self.plane_contacts.iter_mut().for_each(|n| *n = 0);
         let mut energy = Energy {
@@ -648,25 +848,17 @@ impl World {
             ..Energy::default()
         };
         closing.add_to(&mut energy);
-        let (pair_resp, wall_resp) = responses.split_at(pairs.len());
-        // The guards' per-contact worst values: two comparisons per contact, kept by index so
-        // that the loop stays branch-light.
         let (mut over, mut over_at, mut turn, mut turn_at) = (f64::NEG_INFINITY, 0, 1.0, 0);
-        for (i, (c, r)) in pairs.iter().zip(pair_resp).enumerate() {
-            let (a, b) = (c.a as usize, c.b as usize);
-            if r.overlap > over {
-                (over, over_at) = (r.overlap, i);
+        for s in &blocks {
+            if s.over > over {
+                (over, over_at) = (s.over, s.over_at);
             }
-            if r.turn < turn {
-                (turn, turn_at) = (r.turn, i);
+            if s.turn < turn {
+                (turn, turn_at) = (s.turn, s.turn_at);
             }
-            self.force[b] += r.force_b;
-            self.force[a] -= r.force_b;
-            self.torque[a] += r.torque_a;
-            self.torque[b] += r.torque_b;
-            r.energy.add_to(&mut energy);
+            s.energy.add_to(&mut energy);
         }
-        for (i, (c, r)) in walls.iter().zip(wall_resp).enumerate() {
+        for (i, (c, r)) in walls.iter().zip(&wall_resp).enumerate() {
             let (p, b) = (c.a as usize, c.b as usize);
             if r.overlap > over {
                 (over, over_at) = (r.overlap, pairs.len() + i);
@@ -677,15 +869,14 @@ impl World {
             self.plane_contacts[p] += 1;
             r.energy.add_to(&mut energy);
         }
-        if self.integrator == Integrator::Accurate {
+        if accurate {
             self.kick_force.iter_mut().for_each(|f| *f = V3::zeros());
             self.kick_torque.iter_mut().for_each(|t| *t = V3::zeros());
-            let (pair_kicks, wall_kicks) = kicks.split_at(pairs.len());
-            for (c, k) in pairs.iter().zip(pair_kicks) {
-                self.add_kick(false, c.a as usize, c.b as usize, k);
+            for c in &pairs {
+                self.add_kick(false, c.a as usize, c.b as usize, &c.kick());
             }
-            for (c, k) in walls.iter().zip(wall_kicks) {
-                self.add_kick(true, c.a as usize, c.b as usize, k);
+            for c in &walls {
+                self.add_kick(true, c.a as usize, c.b as usize, &c.kick());
             }
             for (wall, a, b, k) in &ending {
                 self.add_kick(*wall, *a, *b, k);
@@ -723,8 +914,10 @@ impl World {
         self.pairs = pairs;
         self.walls = walls;
         self.candidates = candidates;
-        self.responses = responses;
-        self.kicks = kicks;
+        self.plane_touching = touching;
+        self.pushes = pushes;
+        self.wall_resp = wall_resp;
+        self.blocks = blocks;
         self.timers.scatter += t3.elapsed();
     }
 
@@ -744,9 +937,9 @@ impl World {
         closing: &mut ContactEnergy,
         found: &mut Findings,
         ending: &mut Vec<(bool, usize, usize, Kick)>,
-    ) -> Vec<Contact> {
+    ) -> (Vec<Contact>, bool) {
         if old.iter().map(|c| (c.a, c.b)).eq(keys.clone()) {
-            return old;
+            return (old, false);
         }
         let mut merged = Vec::with_capacity(old.len() + 16);
         let mut it = old.into_iter().peekable();
@@ -762,7 +955,34 @@ impl World {
         for c in it {
             self.close(&c, wall, ctx, closing, found, ending);
         }
-        merged
+        (merged, true)
+    }
+
+    /// Lists each sphere's pair contacts in contact order (`adj_start`, `adj`): a counting
+    /// pass, then one pass over the contacts, which visits each sphere's in ascending order.
+    fn index_pairs(&mut self, pairs: &[Contact]) {
+        let n = self.pos.len();
+        let start = &mut self.adj_start;
+        start.clear();
+        start.resize(n + 1, 0);
+        for c in pairs {
+            start[c.a as usize + 1] += 1;
+            start[c.b as usize + 1] += 1;
+        }
+        for i in 0..n {
+            start[i + 1] += start[i];
+        }
+        self.adj.clear();
+        self.adj.resize(2 * pairs.len(), 0);
+        let mut next: Vec<u32> = start[..n].to_vec();
+        for (k, c) in pairs.iter().enumerate() {
+            let k = k as u32;
+            for (sphere, side) in [(c.a, 0), (c.b, 1)] {
+                let at = &mut next[sphere as usize];
+                self.adj[*at as usize] = 2 * k + side;
+                *at += 1;
+            }
+        }
     }
 
     /// A contact that forms this step: key (sphere, sphere), or (plane, sphere) when `wall`.
@@ -794,7 +1014,6 @@ impl World {
             b,
             params,
             history: History::new(&params, g.n),
-            n: g.n,
             edge: self.new_edge(ctx),
         }
     }
@@ -869,7 +1088,7 @@ impl World {
                 0.0
             };
             let g0 = Geometry { delta: 0.0, ..g };
-            let mut h0 = c.history;
+            let mut h0 = c.history.clone();
             let ctx0 = StepContext {
                 update_history: false,
                 work_dt: 0.0,
@@ -984,12 +1203,7 @@ fn tangential_part(k: &Kick, n: V3) -> V3 {
 /// `k.v_damp`), and the trapezoid of the step corrected when the contact started inside it, or
 /// the no-tension clamp released or re-engaged inside it; the correction is returned beside the response
 /// (closing half kick only) and its dissipated work in `r.energy`.
-fn evaluate_accurate(
-    c: &mut Contact,
-    g: &Geometry,
-    k: &Kinematics,
-    ctx: &StepContext,
-) -> (Response, Kick) {
+fn evaluate_accurate(c: &mut Contact, g: &Geometry, k: &Kinematics, ctx: &StepContext) -> Response {
     let p = c.params;
     let (dd, vt) = rates(g, k);
     let dd_sync = -k.v_damp.dot(&g.n);
@@ -1055,7 +1269,7 @@ fn evaluate_accurate(
         }
     }
     if let Some(e) = c.edge.as_deref_mut() {
-        *e = Edge::of(g, &p, dd_sync, &r);
+        *e = Edge::of(g, &p, dd_sync, &r, kick);
     }
-    (r, kick)
+    r
 }

@@ -141,12 +141,20 @@ pub fn default_names(full: bool) -> Vec<String> {
 
 /// Scenes for `crossdem bench` (and `cargo bench`), not verified: they measure speed where users
 /// live, dense packings, and declare no tolerances.
-pub const BENCHMARKS: &[Case] = &[Case {
-    name: "lattice",
-    file: "cases/lattice.toml",
-    text: include_str!("../cases/lattice.toml"),
-    full: true,
-}];
+pub const BENCHMARKS: &[Case] = &[
+    Case {
+        name: "lattice",
+        file: "cases/lattice.toml",
+        text: include_str!("../cases/lattice.toml"),
+        full: true,
+    },
+    Case {
+        name: "lattice-dense",
+        file: "cases/lattice-dense.toml",
+        text: include_str!("../cases/lattice-dense.toml"),
+        full: true,
+    },
+];
 
 /// A canonical case or a benchmark scene by name.
 pub fn find(name: &str) -> Option<&'static Case> {

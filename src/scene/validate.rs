@@ -636,14 +636,22 @@ pub(super) fn validate(
                 format!("must be ≥ radius_min = {} m, got {}", Num(rmin), Num(rmax)),
             ));
         }
-        if 2.0 * rmax > g.spacing {
+        // Neighbours may start overlapping by what the initial-overlap check allows (a
+        // prestressed packing), and by no more: that check then measures each pair.
+        let tol = f.checks.initial_overlap_tolerance;
+        let least = 2.0 * rmax - tol.max(0.0) * rmin;
+        if !(g.spacing >= least) {
             return Err(c.err(
                 format!("{p}.spacing"),
                 format!(
-                    "spacing {} m is below the largest diameter {} m: neighbours could overlap; \
-                     allowed spacing ≥ 2·radius_max",
+                    "spacing {} m is below the largest diameter {} m by more than \
+                     checks.initial_overlap_tolerance = {} of radius_min allows: neighbours \
+                     would overlap; allowed spacing ≥ 2·radius_max − \
+                     initial_overlap_tolerance·radius_min = {} m",
                     Num(g.spacing),
-                    Num(2.0 * rmax)
+                    Num(2.0 * rmax),
+                    Num(tol),
+                    Num(least)
                 ),
             ));
         }

@@ -18,18 +18,6 @@ fn forbidden() -> Vec<String> {
     words
 }
 
-/// Lines that must keep an old citation, each with its reason: text emitted into the committed
-/// `yade_scripts/` and `liggghts_inputs/` headers and hashed into `reference/*/meta.json`
-/// (changing it would make every stored reference stale until the engines are run again). Their
-/// "§5" is docs/engines.md's section 5, which says so. Each is (file, the line's end).
-fn allowed() -> Vec<(&'static str, String)> {
-    let tail = format!("contact normals turn ({}.md §5)\"", "ENGINES");
-    vec![
-        ("src/adapters/yade/mod.rs", tail.clone()),
-        ("src/adapters/liggghts/deck.rs", tail),
-    ]
-}
-
 fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
 }
@@ -60,15 +48,22 @@ fn relative(p: &Path) -> String {
 #[test]
 fn no_file_cites_what_is_outside_the_repository() {
     let mut files = Vec::new();
-    for dir in ["src", "tests", "cases", "benches", "docs", ".ci"] {
+    for dir in [
+        "src",
+        "tests",
+        "cases",
+        "benches",
+        "docs",
+        ".ci",
+        "yade_scripts",
+        "liggghts_inputs",
+    ] {
         files_under(&root().join(dir), &mut files);
     }
     files.push(root().join("README.md"));
     let this = root().join(file!());
     let forbidden = forbidden();
-    let allowed = allowed();
     let mut found = Vec::new();
-    let mut allowed_used = BTreeSet::new();
     for f in &files {
         if f == &this || f.ends_with("tests/standalone.rs") {
             continue;
@@ -81,13 +76,6 @@ fn no_file_cites_what_is_outside_the_repository() {
             if !forbidden.iter().any(|w| line.contains(w.as_str())) {
                 continue;
             }
-            if let Some(k) = allowed
-                .iter()
-                .position(|(file, tail)| *file == name && line.trim_end().ends_with(tail.as_str()))
-            {
-                allowed_used.insert(k);
-                continue;
-            }
             found.push(format!("{name}:{}: {}", i + 1, line.trim()));
         }
     }
@@ -96,15 +84,6 @@ fn no_file_cites_what_is_outside_the_repository() {
         "files outside the repository are cited; point to docs/cases.md, docs/engines.md or a \
          README section instead:\n{}",
         found.join("\n")
-    );
-    // An allowance that no longer matches anything is stale: remove it.
-    let unused: Vec<_> = (0..allowed.len())
-        .filter(|k| !allowed_used.contains(k))
-        .map(|k| allowed[k].0)
-        .collect();
-    assert!(
-        unused.is_empty(),
-        "stale allowances in allowed(): {unused:?}"
     );
 }
 

@@ -433,14 +433,11 @@ pub fn plan(setup: &Setup) -> Result<Plan> {
         );
     }
     if has_rolling && setup.conventions.rolling_history == RollingHistory::AsTangential {
-        // Emitted into the committed decks' headers and hashed into reference/*/meta.json, so
-        // this text stays byte-identical: its "§5" is docs/engines.md's section 5, and
-        // tests/standalone.rs allows this one old citation.
         declared.push(
             "LIGGGHTS' epsd2 rolling model stores the rolling torque and never turns it with the \
              contact normal; the scene turns it as the tangential history (conventions.\
              rolling_history = \"keep\" follows LIGGGHTS); they agree to ~1e-9 relative once \
-             contact normals turn (ENGINES.md §5)"
+             contact normals turn (docs/engines.md §5)"
                 .into(),
         );
     }

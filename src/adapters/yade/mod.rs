@@ -581,13 +581,10 @@ pub fn generate(setup: &Setup) -> Result<Generated> {
         if r.tangential.is_some()
             && setup.conventions.tangential_history == crate::scene::HistoryUpdate::Project
         {
-            // Emitted into the committed scripts' headers and hashed into reference/*/meta.json,
-            // so this text stays byte-identical: its "§5" is docs/engines.md's section 5, and
-            // tests/standalone.rs allows this one old citation.
             declared.push(format!(
                 "rule {pair}: YADE rotates the tangential history with the contact frame; the \
                  scene asks for projection (LIGGGHTS'), which agrees to ~1e-9 relative once \
-                 contact normals turn (ENGINES.md §5)"
+                 contact normals turn (docs/engines.md §5)"
             ));
         }
     }

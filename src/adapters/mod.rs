@@ -203,6 +203,35 @@ pub struct ExternalRun {
     pub guards: crate::guards::GuardReport,
 }
 
+/// A run of a hand-written plain script or deck (`benches/plain/`, timed by `crossdem bench`
+/// against the generated files of the same scene): its whole-process wall time and the line
+/// it ended with.
+#[derive(Debug, Clone)]
+pub struct PlainRun {
+    pub wall: Duration,
+    /// The script's closing line, `done: N steps, …`.
+    pub done: String,
+}
+
+/// The closing line a plain script prints, `done: N steps, …`, with the step count it was
+/// asked for: how a run that exited 0 shows that it ran to its end (a LIGGGHTS stopped by
+/// SIGTERM exits 0 too).
+pub(crate) fn plain_done(stdout: &str, steps: u64) -> std::result::Result<String, String> {
+    let want = format!("done: {steps} steps");
+    let last = stdout
+        .lines()
+        .rev()
+        .map(str::trim)
+        .find(|l| l.starts_with("done:"));
+    match last {
+        Some(l) if l == want || l.starts_with(&format!("{want},")) => Ok(l.to_string()),
+        Some(l) => Err(format!("it ended with `{l}`, expected `{want}, …`")),
+        None => Err(format!(
+            "exited 0 without its closing line `{want}, …`: it did not run to its end"
+        )),
+    }
+}
+
 /// A work directory that disappears unless kept, on every exit path: dropped, finished, or
 /// swept by a signal's cleanup ([`crate::lifecycle::work_dir`]).
 pub(crate) struct WorkDir {
@@ -416,4 +445,30 @@ pub fn num(x: f64) -> String {
         "generators only see validated, finite numbers"
     );
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::plain_done;
+
+    #[test]
+    fn a_plain_run_shows_its_end_by_its_closing_line() {
+        let out = "Using python version: 3.11\ndone: 20 steps, kinetic energy 8.8 J\n";
+        assert_eq!(
+            plain_done(out, 20).unwrap(),
+            "done: 20 steps, kinetic energy 8.8 J"
+        );
+        assert_eq!(
+            plain_done("done: 20 steps\n\n", 20).unwrap(),
+            "done: 20 steps"
+        );
+        // Another step count, a longer number, no closing line at all.
+        assert!(plain_done("done: 19 steps, x\n", 20)
+            .unwrap_err()
+            .contains("ended with"));
+        assert!(plain_done("done: 200 steps, x\n", 20).is_err());
+        assert!(plain_done("Setting up run\n", 20)
+            .unwrap_err()
+            .contains("did not run to its end"));
+    }
 }

@@ -194,6 +194,19 @@ fn invocation(
     dir: &Path,
     setup: &Setup,
 ) -> Result<process::Invocation> {
+    invocation_of(inst, opts, dir, setup, DECK, &[])
+}
+
+/// [`invocation`] of any deck in `dir`, with `extra` arguments after `-log` (a plain deck's
+/// `-var steps N`).
+fn invocation_of(
+    inst: &Installation,
+    opts: &AdapterOptions,
+    dir: &Path,
+    setup: &Setup,
+    deck: &str,
+    extra: &[String],
+) -> Result<process::Invocation> {
     // The screen (stdout, a file here) is block-buffered, and `MPI_Abort` does not flush it:
     // in one process the ERROR line was lost all the same. `stdbuf -oL` (coreutils) makes it
     // line-buffered; without stdbuf the run goes on as before.
@@ -202,7 +215,8 @@ fn invocation(
         command.extend([sb.display().to_string(), "-oL".to_string()]);
     }
     command.push(inst.binary.display().to_string());
-    command.extend(["-in", DECK, "-log", LOG].map(String::from));
+    command.extend(["-in", deck, "-log", LOG].map(String::from));
+    command.extend(extra.iter().cloned());
     let timeout = super::timeout_for(setup, opts);
     match opts.mpi {
         None => Ok(process::Invocation {
@@ -238,18 +252,14 @@ fn invocation(
     }
 }
 
-/// Generates, runs and reads back a scene in LIGGGHTS.
-pub fn run(setup: &Setup, opts: &AdapterOptions) -> Result<ExternalRun> {
-    let inst = locate(opts).map_err(|why| Error::EngineMissing {
-        engine: ENGINE.into(),
-        why,
-    })?;
-    let plan = deck::plan(setup)?;
-    let generated = deck::render(setup, &plan);
-    let work = WorkDir::new(ENGINE, &setup.name, opts.keep)?;
-    generated.write_to(work.path())?;
-    let inv = invocation(&inst, opts, work.path(), setup)?;
-    let result = process::run(&inv);
+/// A finished run that exited 0 and wrote no `ERROR` line, with its work directory; or the
+/// error, naming LIGGGHTS' own `ERROR` line where it wrote one (the work directory then
+/// removed or kept).
+fn finished(
+    result: std::result::Result<process::Finished, process::Failed>,
+    work: WorkDir,
+    setup: &Setup,
+) -> Result<(process::Finished, WorkDir)> {
     let dir = work.path().to_path_buf();
     let fail = |work: WorkDir, what: String, stderr: &str| {
         let kept = work.finish();
@@ -279,6 +289,63 @@ pub fn run(setup: &Setup, opts: &AdapterOptions) -> Result<ExternalRun> {
             &done.stderr,
         ));
     }
+    Ok((done, work))
+}
+
+/// Runs a hand-written plain LIGGGHTS deck of `setup`'s scene (`benches/plain/<case>.in`) the
+/// way [`run`] runs a generated one: the same binary, `mpirun -np N` for `opts.mpi`, work
+/// directory, timeout and process lifecycle, as `liggghts -in plain.in -log log.lammps -var
+/// steps STEPS` with `setup.steps`. The deck must end by printing `done: STEPS steps, …`.
+pub fn run_plain(setup: &Setup, deck: &str, opts: &AdapterOptions) -> Result<super::PlainRun> {
+    let inst = locate(opts).map_err(|why| Error::EngineMissing {
+        engine: ENGINE.into(),
+        why,
+    })?;
+    let work = WorkDir::new(ENGINE, &format!("plain-{}", setup.name), opts.keep)?;
+    crate::trace::write_atomic(&work.path().join("plain.in"), deck.as_bytes())?;
+    let extra = ["-var".to_string(), "steps".into(), setup.steps.to_string()];
+    let inv = invocation_of(&inst, opts, work.path(), setup, "plain.in", &extra)?;
+    let (done, work) = finished(process::run(&inv), work, setup)?;
+    // Under MPI the screen is rank 0's; the log holds the closing line too.
+    match super::plain_done(&done.stdout, setup.steps) {
+        Ok(line) => {
+            work.finish();
+            Ok(super::PlainRun {
+                wall: done.wall,
+                done: line,
+            })
+        }
+        Err(why) => {
+            let kept = work.finish();
+            Err(engine_error(
+                ENGINE,
+                setup,
+                format!("plain deck: {why}"),
+                &done.stderr,
+                kept.as_deref(),
+            ))
+        }
+    }
+}
+
+/// Generates, runs and reads back a scene in LIGGGHTS.
+pub fn run(setup: &Setup, opts: &AdapterOptions) -> Result<ExternalRun> {
+    let inst = locate(opts).map_err(|why| Error::EngineMissing {
+        engine: ENGINE.into(),
+        why,
+    })?;
+    let plan = deck::plan(setup)?;
+    let generated = deck::render(setup, &plan);
+    let work = WorkDir::new(ENGINE, &setup.name, opts.keep)?;
+    generated.write_to(work.path())?;
+    let inv = invocation(&inst, opts, work.path(), setup)?;
+    let result = process::run(&inv);
+    let dir = work.path().to_path_buf();
+    let fail = |work: WorkDir, what: String, stderr: &str| {
+        let kept = work.finish();
+        engine_error(ENGINE, setup, what, stderr, kept.as_deref())
+    };
+    let (done, work) = finished(result, work, setup)?;
     // The version is the log's first line; the rest may be gigabytes.
     let log = process::read_head(&dir.join(LOG), process::TAIL_BYTES);
     let version = version_in(&log).unwrap_or_else(|| "unknown".into());

@@ -1075,6 +1075,61 @@ pub fn generate(setup: &Setup) -> Result<Generated> {
     })
 }
 
+/// The environment of a run: the installation's, with `opts.yade_threads` OpenMP threads.
+fn run_env(inst: &Installation, opts: &AdapterOptions) -> Vec<(String, String)> {
+    let mut env = inst.env();
+    if let Some(n) = opts.yade_threads {
+        env[0].1 = n.to_string();
+    }
+    env
+}
+
+/// Runs a hand-written plain YADE script of `setup`'s scene (`benches/plain/<case>.py`) the way
+/// [`run`] runs a generated one: the same interpreter, module directory, threads, work
+/// directory, timeout and process lifecycle, as `python plain.py STEPS` with `setup.steps`.
+/// The script must end by printing `done: STEPS steps, …`.
+pub fn run_plain(setup: &Setup, script: &str, opts: &AdapterOptions) -> Result<super::PlainRun> {
+    let inst = locate(opts.precision, opts).map_err(|why| Error::EngineMissing {
+        engine: ENGINE.into(),
+        why,
+    })?;
+    let work = WorkDir::new(ENGINE, &format!("plain-{}", setup.name), opts.keep)?;
+    crate::trace::write_atomic(&work.path().join("plain.py"), script.as_bytes())?;
+    let inv = process::Invocation {
+        program: inst.python.clone(),
+        args: vec!["plain.py".into(), setup.steps.to_string()],
+        env: run_env(&inst, opts),
+        dir: work.path().to_path_buf(),
+        timeout: super::timeout_for(setup, opts),
+    };
+    let done = match process::run(&inv) {
+        Ok(done) => done,
+        Err(f) => {
+            let dir = work.finish();
+            return Err(run_error(ENGINE, setup, &f, dir.as_deref()));
+        }
+    };
+    match super::plain_done(&done.stdout, setup.steps) {
+        Ok(line) => {
+            work.finish();
+            Ok(super::PlainRun {
+                wall: done.wall,
+                done: line,
+            })
+        }
+        Err(why) => {
+            let dir = work.finish();
+            Err(engine_error(
+                ENGINE,
+                setup,
+                format!("plain script: {why}"),
+                &done.stderr,
+                dir.as_deref(),
+            ))
+        }
+    }
+}
+
 /// Generates, runs and reads back a scene in YADE.
 pub fn run(setup: &Setup, opts: &AdapterOptions) -> Result<ExternalRun> {
     let inst = locate(opts.precision, opts).map_err(|why| Error::EngineMissing {
@@ -1087,13 +1142,7 @@ pub fn run(setup: &Setup, opts: &AdapterOptions) -> Result<ExternalRun> {
     let inv = process::Invocation {
         program: inst.python.clone(),
         args: vec!["script.py".into(), "trace.csv".into()],
-        env: {
-            let mut env = inst.env();
-            if let Some(n) = opts.yade_threads {
-                env[0].1 = n.to_string();
-            }
-            env
-        },
+        env: run_env(&inst, opts),
         dir: work.path().to_path_buf(),
         timeout: super::timeout_for(setup, opts),
     };

@@ -6,8 +6,14 @@
 //! script's per-step servo and stage logic included), which is what a user waits for; the
 //! core's is its run, trace writing excluded. A scene with stages runs its first `steps` steps
 //! whatever stage that reaches.
+//!
+//! Where a benchmark case has a hand-written plain script or deck (`benches/plain/<case>.py`,
+//! `.in`: what a user writes for the scene, nothing per step), each engine configuration is
+//! followed at once by the plain one on the same steps, and the generated/plain ratio of their
+//! whole-process times is the harness's overhead (issue 15: at most [`YADE_BOUND`] for YADE,
+//! [`LIGGGHTS_BOUND`] for LIGGGHTS).
 
-use crate::adapters::{liggghts, yade, AdapterOptions};
+use crate::adapters::{liggghts, yade, AdapterOptions, PlainRun};
 use crate::error::Result;
 use crate::run::{run_core, RunOptions};
 use crate::scene::Setup;
@@ -23,6 +29,65 @@ pub struct Row {
     pub wall_s: Option<f64>,
     /// Why there is no time (an engine missing or failing).
     pub failure: Option<String>,
+    /// A run of the hand-written plain script or deck, not of the generated files.
+    pub plain: bool,
+    /// What the run ended in: a generated run's last trace row (kinetic energy, plane forces),
+    /// a plain one's closing line. For seeing that both ran the same scene.
+    pub said: Option<String>,
+}
+
+/// The issue's bound on a YADE harness run's whole-process time over the plain script's.
+pub const YADE_BOUND: f64 = 1.5;
+/// The issue's bound on a LIGGGHTS harness run's whole-process time over the plain deck's.
+pub const LIGGGHTS_BOUND: f64 = 1.2;
+
+/// The hand-written plain script and deck of a benchmark case (`benches/plain/`), the
+/// baseline a user's own script sets.
+#[derive(Debug, Clone, Copy)]
+pub struct Plain {
+    pub case: &'static str,
+    /// `benches/plain/<case>.py`.
+    pub yade: Option<&'static str>,
+    /// `benches/plain/<case>.in`.
+    pub liggghts: Option<&'static str>,
+}
+
+/// Every file in `benches/plain/`, built in like the case files (tests/bench.rs checks that
+/// this list and the directory agree).
+pub const PLAIN: &[Plain] = &[Plain {
+    case: "lattice",
+    yade: Some(include_str!("../benches/plain/lattice.py")),
+    liggghts: Some(include_str!("../benches/plain/lattice.in")),
+}];
+
+/// The plain script and deck of `case` when it names a benchmark case that has them (a scene
+/// given by path has none: its scene may be anything).
+pub fn plain_for(case: &str) -> Option<&'static Plain> {
+    PLAIN.iter().find(|p| p.case == case)
+}
+
+impl Plain {
+    /// The plain file of an engine, and its path in the repository.
+    pub fn of(&self, engine: &str) -> Option<(&'static str, String)> {
+        match engine {
+            "yade" => self
+                .yade
+                .map(|t| (t, format!("benches/plain/{}.py", self.case))),
+            "liggghts" => self
+                .liggghts
+                .map(|t| (t, format!("benches/plain/{}.in", self.case))),
+            _ => None,
+        }
+    }
+}
+
+/// The issue's bound for an engine's generated/plain ratio.
+pub fn bound(engine: &str) -> Option<f64> {
+    match engine {
+        "yade" => Some(YADE_BOUND),
+        "liggghts" => Some(LIGGGHTS_BOUND),
+        _ => None,
+    }
 }
 
 impl Row {
@@ -40,24 +105,44 @@ pub fn cut(setup: &Setup, steps: u64) -> Setup {
     s
 }
 
-/// Runs every configuration of `engines` (crossdem, liggghts, yade) on `setup`.
-pub fn bench(setup: &Setup, engines: &[String], timeout: Duration) -> Vec<Row> {
+/// Runs every configuration of `engines` (crossdem, liggghts, yade) on `setup`; with `plain`,
+/// each engine configuration is followed by the plain script or deck on the same steps.
+pub fn bench(
+    setup: &Setup,
+    engines: &[String],
+    timeout: Duration,
+    plain: Option<&Plain>,
+) -> Vec<Row> {
     let mut rows = Vec::new();
     let steps = setup.steps;
+    let row = |engine: &str, workers, plain, r: Result<(f64, Option<String>)>| match r {
+        Ok((wall, said)) => Row {
+            engine: engine.into(),
+            workers,
+            steps,
+            wall_s: Some(wall),
+            failure: None,
+            plain,
+            said,
+        },
+        Err(e) => Row {
+            engine: engine.into(),
+            workers,
+            steps,
+            wall_s: None,
+            failure: Some(e.to_string()),
+            plain,
+            said: None,
+        },
+    };
     for workers in [1usize, 2] {
         if engines.iter().any(|e| e == "crossdem") {
             let opts = RunOptions {
                 threads: Some(workers),
                 ..Default::default()
             };
-            let r = run_core(setup, &opts);
-            rows.push(Row {
-                engine: "crossdem".into(),
-                workers,
-                steps,
-                wall_s: r.as_ref().ok().map(|(_, s)| s.run.wall_time_s),
-                failure: r.err().map(|e| e.to_string()),
-            });
+            let r = run_core(setup, &opts).map(|(_, s)| (s.run.wall_time_s, None));
+            rows.push(row("crossdem", workers, false, r));
         }
     }
     for engine in ["liggghts", "yade"] {
@@ -67,36 +152,57 @@ pub fn bench(setup: &Setup, engines: &[String], timeout: Duration) -> Vec<Row> {
         for workers in [1usize, 2] {
             let mut opts = AdapterOptions::from_env();
             opts.timeout = Some(timeout);
-            let run = if engine == "liggghts" {
+            if engine == "liggghts" {
                 opts.mpi = (workers > 1).then_some(workers);
-                liggghts::run(setup, &opts)
             } else {
                 opts.yade_threads = Some(workers);
+            }
+            let run = if engine == "liggghts" {
+                liggghts::run(setup, &opts)
+            } else {
                 yade::run(setup, &opts)
             };
-            rows.push(match run {
-                Ok(r) => Row {
-                    engine: engine.into(),
-                    workers,
-                    steps,
-                    wall_s: Some(r.wall.as_secs_f64()),
-                    failure: None,
-                },
-                Err(e) => Row {
-                    engine: engine.into(),
-                    workers,
-                    steps,
-                    wall_s: None,
-                    failure: Some(e.to_string()),
-                },
-            });
+            let r = run.map(|r| (r.wall.as_secs_f64(), Some(last_row(&r.trace))));
+            rows.push(row(engine, workers, false, r));
+            // Right after the generated run, on the same machine in the same state.
+            if let Some((text, _)) = plain.and_then(|p| p.of(engine)) {
+                let run = if engine == "liggghts" {
+                    liggghts::run_plain(setup, text, &opts)
+                } else {
+                    yade::run_plain(setup, text, &opts)
+                };
+                let r = run.map(|r: PlainRun| (r.wall.as_secs_f64(), Some(r.done)));
+                rows.push(row(engine, workers, true, r));
+            }
         }
     }
     rows
 }
 
-/// The table `crossdem bench` prints.
-pub fn table(setup: &Setup, rows: &[Row]) -> String {
+/// A trace's last row as a plain script reports its end: the kinetic energy (translational
+/// and rotational) and each plane's normal force.
+fn last_row(trace: &crate::trace::Trace) -> String {
+    let last = |c: &str| trace.get(c).and_then(|v| v.last().copied());
+    let mut parts = Vec::new();
+    if let Some(t) = last("t") {
+        parts.push(format!("t = {t} s"));
+    }
+    if let (Some(a), Some(b)) = (last("e_kin_trans"), last("e_kin_rot")) {
+        parts.push(format!("kinetic energy {} J", a + b));
+    }
+    for name in trace.names() {
+        if name.ends_with(".fn") {
+            if let Some(f) = last(name) {
+                parts.push(format!("{name} {f} N"));
+            }
+        }
+    }
+    parts.join(", ")
+}
+
+/// The table `crossdem bench` prints: every configuration's time and rate, then, with plain
+/// files, the overhead of the generated ones.
+pub fn table(setup: &Setup, rows: &[Row], plain: Option<&Plain>) -> String {
     use std::fmt::Write as _;
     let n = setup.spheres.len();
     let base = rows
@@ -114,7 +220,7 @@ pub fn table(setup: &Setup, rows: &[Row]) -> String {
         "{:<10} {:>8} {:>10} {:>20} {:>22}",
         "engine", "workers", "wall [s]", "particle-steps/s", "core (1 thread) / this"
     );
-    for r in rows {
+    for r in rows.iter().filter(|r| !r.plain) {
         let unit = if r.engine == "liggghts" {
             "ranks"
         } else {
@@ -138,6 +244,130 @@ pub fn table(setup: &Setup, rows: &[Row]) -> String {
                     r.failure.as_deref().unwrap_or("no time")
                 );
             }
+        }
+    }
+    s.push_str(&overhead(setup, rows, plain));
+    s
+}
+
+fn unit(engine: &str) -> &'static str {
+    if engine == "liggghts" {
+        "ranks"
+    } else {
+        "threads"
+    }
+}
+
+/// The overhead section: per engine and worker count the generated and the plain run's
+/// whole-process times, their ratio and the issue's bound; then what each pair ended in.
+fn overhead(setup: &Setup, rows: &[Row], plain: Option<&Plain>) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::new();
+    let engines: Vec<&str> = ["liggghts", "yade"]
+        .into_iter()
+        .filter(|e| rows.iter().any(|r| r.engine == *e))
+        .collect();
+    if engines.is_empty() {
+        return s;
+    }
+    let files: Vec<String> = engines
+        .iter()
+        .filter_map(|e| plain.and_then(|p| p.of(e)).map(|f| f.1))
+        .collect();
+    let _ = writeln!(s);
+    if files.is_empty() {
+        let _ = writeln!(
+            s,
+            "overhead not measured: only a benchmark case named as such (`crossdem bench {}`) is \
+             timed against its plain script and deck in benches/plain/; a scene given by its path \
+             may differ from them",
+            setup.name
+        );
+        return s;
+    }
+    let _ = writeln!(
+        s,
+        "overhead of the generated files over a plain user script of the same scene ({}):",
+        files.join(", ")
+    );
+    let _ = writeln!(
+        s,
+        "whole process each (start-up, set-up and the run), the same {} steps, on this machine, \
+         the plain run right after the generated one",
+        setup.steps
+    );
+    let _ = writeln!(
+        s,
+        "{:<10} {:>8} {:>13} {:>10} {:>16}  issue 15 bound",
+        "engine", "workers", "generated [s]", "plain [s]", "generated/plain"
+    );
+    let mut failures = Vec::new();
+    for engine in &engines {
+        let Some(bound) = bound(engine) else { continue };
+        if plain.and_then(|p| p.of(engine)).is_none() {
+            let _ = writeln!(s, "{engine:<10} no plain file in benches/plain/");
+            continue;
+        }
+        for workers in [1usize, 2] {
+            let pick = |p: bool| {
+                rows.iter()
+                    .find(|r| r.engine == *engine && r.workers == workers && r.plain == p)
+            };
+            let (Some(g), Some(p)) = (pick(false), pick(true)) else {
+                continue;
+            };
+            let lead = format!("{engine:<10} {workers:>2} {:<7}", unit(engine));
+            match (g.wall_s, p.wall_s) {
+                (Some(gw), Some(pw)) => {
+                    let ratio = gw / pw;
+                    let verdict = if ratio <= bound {
+                        format!("pass: {ratio:.2} ≤ {bound}")
+                    } else {
+                        format!("FAIL: {ratio:.2} > {bound}")
+                    };
+                    let _ = writeln!(s, "{lead} {gw:>11.2} {pw:>10.2} {ratio:>16.2}  {verdict}");
+                }
+                _ => {
+                    let which = match (g.wall_s, p.wall_s) {
+                        (None, None) => "generated and plain failed",
+                        (None, _) => "generated failed",
+                        _ => "plain failed",
+                    };
+                    let _ = writeln!(s, "{lead} no ratio: {which} (below)");
+                    for r in [g, p] {
+                        if let Some(f) = &r.failure {
+                            let kind = if r.plain { "plain" } else { "generated" };
+                            failures.push(format!("{lead} {kind}: {f}"));
+                        }
+                    }
+                }
+            }
+        }
+    }
+    for f in &failures {
+        let _ = writeln!(s, "{f}");
+    }
+    // The same scene: what the generated run's last trace row and the plain run's closing line
+    // say (one worker).
+    let ended: Vec<&Row> = rows
+        .iter()
+        .filter(|r| r.workers == 1 && r.said.is_some() && r.engine != "crossdem")
+        .collect();
+    if ended.iter().any(|r| r.plain) {
+        let _ = writeln!(
+            s,
+            "what the one-worker runs ended in (the same scene; YADE's plain script reports its \
+             half-step velocities and the previous step's force, the generated trace the \
+             synchronous ones):"
+        );
+        for r in ended {
+            let kind = if r.plain { "plain" } else { "generated" };
+            let _ = writeln!(
+                s,
+                "  {:<10} {kind:<10} {}",
+                r.engine,
+                r.said.as_deref().unwrap_or("")
+            );
         }
     }
     s

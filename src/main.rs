@@ -290,6 +290,8 @@ enum Command {
     },
     /// Time one scene's first steps in the core (1 and 2 threads), LIGGGHTS (1 and 2 MPI
     /// ranks) and YADE (1 and 2 threads) in one run; print particle-steps/s and the ratios.
+    /// A benchmark case with a plain script and deck in benches/plain/ also times those after
+    /// each engine run and prints the generated/plain overhead against issue 15's bounds.
     Bench {
         /// Case name or path to a .toml scene.
         #[arg(default_value = "biaxial")]
@@ -679,9 +681,10 @@ fn run_cli(cli: Cli) -> Result<ExitCode, Error> {
                 )));
             }
             let setup = crossdem::bench::setup_for(&case, steps)?;
-            let rows =
-                crossdem::bench::bench(&setup, &engines, timeout_arg("--timeout", timeout as f64)?);
-            out!("{}", crossdem::bench::table(&setup, &rows));
+            let plain = crossdem::bench::plain_for(&case);
+            let timeout = timeout_arg("--timeout", timeout as f64)?;
+            let rows = crossdem::bench::bench(&setup, &engines, timeout, plain);
+            out!("{}", crossdem::bench::table(&setup, &rows, plain));
             Ok(ExitCode::SUCCESS)
         }
         Command::Converge {

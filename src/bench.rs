@@ -29,6 +29,9 @@ pub struct Row {
     pub wall_s: Option<f64>,
     /// Why there is no time (an engine missing or failing).
     pub failure: Option<String>,
+    /// An external run's CPU time, user and system, of every process it started (reaped
+    /// children's rusage): unlike the wall time, barely changed by other work on the machine.
+    pub cpu_s: Option<f64>,
     /// A run of the hand-written plain script or deck, not of the generated files.
     pub plain: bool,
     /// What the run ended in: a generated run's last trace row (kinetic energy, plane forces),
@@ -115,13 +118,14 @@ pub fn bench(
 ) -> Vec<Row> {
     let mut rows = Vec::new();
     let steps = setup.steps;
-    let row = |engine: &str, workers, plain, r: Result<(f64, Option<String>)>| match r {
+    let row = |engine: &str, workers, plain, cpu, r: Result<(f64, Option<String>)>| match r {
         Ok((wall, said)) => Row {
             engine: engine.into(),
             workers,
             steps,
             wall_s: Some(wall),
             failure: None,
+            cpu_s: cpu,
             plain,
             said,
         },
@@ -131,6 +135,7 @@ pub fn bench(
             steps,
             wall_s: None,
             failure: Some(e.to_string()),
+            cpu_s: None,
             plain,
             said: None,
         },
@@ -142,7 +147,7 @@ pub fn bench(
                 ..Default::default()
             };
             let r = run_core(setup, &opts).map(|(_, s)| (s.run.wall_time_s, None));
-            rows.push(row("crossdem", workers, false, r));
+            rows.push(row("crossdem", workers, false, None, r));
         }
     }
     for engine in ["liggghts", "yade"] {
@@ -157,26 +162,45 @@ pub fn bench(
             } else {
                 opts.yade_threads = Some(workers);
             }
+            let cpu = children_cpu();
             let run = if engine == "liggghts" {
                 liggghts::run(setup, &opts)
             } else {
                 yade::run(setup, &opts)
             };
+            let cpu = cpu.zip(children_cpu()).map(|(a, b)| b - a);
             let r = run.map(|r| (r.wall.as_secs_f64(), Some(last_row(&r.trace))));
-            rows.push(row(engine, workers, false, r));
+            rows.push(row(engine, workers, false, cpu, r));
             // Right after the generated run, on the same machine in the same state.
             if let Some((text, _)) = plain.and_then(|p| p.of(engine)) {
+                let cpu = children_cpu();
                 let run = if engine == "liggghts" {
                     liggghts::run_plain(setup, text, &opts)
                 } else {
                     yade::run_plain(setup, text, &opts)
                 };
+                let cpu = cpu.zip(children_cpu()).map(|(a, b)| b - a);
                 let r = run.map(|r: PlainRun| (r.wall.as_secs_f64(), Some(r.done)));
-                rows.push(row(engine, workers, true, r));
+                rows.push(row(engine, workers, true, cpu, r));
             }
         }
     }
     rows
+}
+
+/// User and system CPU seconds of every child process crossdem has waited for so far (each
+/// one's own waited-for descendants included: MPI ranks count through mpirun). The bench runs
+/// one engine at a time, so the difference across a run is that run's.
+fn children_cpu() -> Option<f64> {
+    let mut u = std::mem::MaybeUninit::<libc::rusage>::zeroed();
+    // SAFETY: getrusage(2) writes one rusage into the pointer it is given, which is valid.
+    if unsafe { libc::getrusage(libc::RUSAGE_CHILDREN, u.as_mut_ptr()) } != 0 {
+        return None;
+    }
+    // SAFETY: getrusage returned 0, so the struct is written (and zeroed before anyway).
+    let u = unsafe { u.assume_init() };
+    let secs = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+    Some(secs(u.ru_utime) + secs(u.ru_stime))
 }
 
 /// A trace's last row as a plain script reports its end: the kinetic energy (translational
@@ -298,8 +322,13 @@ fn overhead(setup: &Setup, rows: &[Row], plain: Option<&Plain>) -> String {
     );
     let _ = writeln!(
         s,
-        "{:<10} {:>8} {:>13} {:>10} {:>16}  issue 15 bound",
-        "engine", "workers", "generated [s]", "plain [s]", "generated/plain"
+        "(the verdict is on the wall times; the CPU time, user + system of every process the run \
+         started, is barely changed by other work on the machine, which the wall time is)"
+    );
+    let _ = writeln!(
+        s,
+        "{:<10} {:>8} {:>13} {:>10} {:>16}  {:<21} CPU generated/plain [s]",
+        "engine", "workers", "generated [s]", "plain [s]", "generated/plain", "issue 15 bound"
     );
     let mut failures = Vec::new();
     for engine in &engines {
@@ -325,7 +354,16 @@ fn overhead(setup: &Setup, rows: &[Row], plain: Option<&Plain>) -> String {
                     } else {
                         format!("FAIL: {ratio:.2} > {bound}")
                     };
-                    let _ = writeln!(s, "{lead} {gw:>11.2} {pw:>10.2} {ratio:>16.2}  {verdict}");
+                    let cpu = match (g.cpu_s, p.cpu_s) {
+                        (Some(gc), Some(pc)) if pc > 0.0 => {
+                            format!("{gc:.2} / {pc:.2} = {:.2}", gc / pc)
+                        }
+                        _ => "-".into(),
+                    };
+                    let _ = writeln!(
+                        s,
+                        "{lead} {gw:>11.2} {pw:>10.2} {ratio:>16.2}  {verdict:<21} {cpu}"
+                    );
                 }
                 _ => {
                     let which = match (g.wall_s, p.wall_s) {

@@ -127,7 +127,37 @@ fn bench_times_the_plain_scripts_beside_the_generated_ones() {
             // Times and ratio printed to 0.01, the ratio of the unrounded times.
             let rounding = 0.005 * (1.0 + g / p) / p + 0.005 + 1e-9;
             assert!((ratio - g / p).abs() <= rounding, "{row}");
-            assert!(row.ends_with(&format!(" {bound}")), "{row}: bound {bound}");
+            // The verdict, `pass: R ≤ B` or `FAIL: R > B` (R rounded, so only within 0.005 of
+            // B may the printed R seem to disagree), then the CPU times `G / P = R`.
+            let b: f64 = bound.parse().unwrap();
+            let pass = cells[3] == "pass:";
+            assert_eq!(
+                [cells[3], cells[4], cells[5], cells[6]],
+                [
+                    if pass { "pass:" } else { "FAIL:" },
+                    cells[2],
+                    if pass { "≤" } else { ">" },
+                    bound
+                ],
+                "{row}"
+            );
+            assert!(
+                if pass {
+                    ratio <= b + 0.005
+                } else {
+                    ratio >= b - 0.005
+                },
+                "{row}"
+            );
+            let (gc, pc, cr): (f64, f64, f64) = (
+                cells[7].parse().unwrap(),
+                cells[9].parse().unwrap(),
+                cells[11].parse().unwrap(),
+            );
+            assert!(gc > 0.0 && pc > 0.0, "{row}");
+            assert_eq!([cells[8], cells[10]], ["/", "="], "{row}");
+            let rounding = 0.005 * (1.0 + gc / pc) / pc + 0.005 + 1e-9;
+            assert!((cr - gc / pc).abs() <= rounding, "{row}");
         }
         // The plain run reached its end and reported the same scene as the generated one.
         let said = |kind: &str| {

@@ -640,7 +640,7 @@ pub(super) fn validate(
         // prestressed packing), and by no more: that check then measures each pair.
         let tol = f.checks.initial_overlap_tolerance;
         let least = 2.0 * rmax - tol.max(0.0) * rmin;
-        if !(g.spacing >= least) {
+        if g.spacing < least {
             return Err(c.err(
                 format!("{p}.spacing"),
                 format!(

@@ -133,6 +133,7 @@ pub struct StepContext {
 
 /// Carries a history vector from the previous normal `n_prev` into the current tangent plane.
 /// (The previous normal is the contact's, [`History::n_prev`]: one copy serves both springs.)
+#[inline(always)]
 fn follow_normal(h: &mut SpringHistory, n_prev: V3, n: V3, k: &Kinematics, ctx: &StepContext) {
     match ctx.history {
         HistoryUpdate::Project => h.s -= n * h.s.dot(&n),
@@ -151,6 +152,7 @@ fn follow_normal(h: &mut SpringHistory, n_prev: V3, n: V3, k: &Kinematics, ctx: 
 /// Each end of the trapezoid is the power its force delivers through this step's half-step
 /// velocities, which is the work the kicks do: the previous force at its own contact point
 /// (`rate_prev`), the new one at the new (`rate`).
+#[inline(always)]
 fn spring_dissipation(
     h: &SpringHistory,
     f_new: V3,
@@ -171,12 +173,14 @@ fn spring_dissipation(
 /// velocity on the new one (or moving its levers to the new overlap) drops work of order
 /// |f_t|·(turn or arm change per step), O(dt²) per step and O(dt) over a contact: the energy
 /// balance of a sliding contact was first order in dt until this (docs/physics.md).
+#[inline(always)]
 fn previous_point_velocity(h: &History, g: &Geometry, k: &Kinematics) -> V3 {
     let (lever_a, lever_b) = (g.arm_a * g.n, -g.arm_b * g.n);
     let (prev_a, prev_b) = (h.arm_a_prev * h.n_prev, -h.arm_b_prev * h.n_prev);
     k.v_rel + k.w_b.cross(&(prev_b - lever_b)) - k.w_a.cross(&(prev_a - lever_a))
 }
 
+#[inline(always)]
 pub fn evaluate(
     g: &Geometry,
     k: &Kinematics,
@@ -236,8 +240,13 @@ pub fn evaluate(
         if ctx.update_history {
             th.s += vt * ctx.dt;
         }
-        let vt_damp = k.v_damp - n * k.v_damp.dot(&n);
-        let mut dash = -t.cs * vt_damp;
+        // Without a tangential dashpot (most scenes) its terms are zero: skip them.
+        let damped = t.cs != 0.0;
+        let mut dash = if damped {
+            -t.cs * (k.v_damp - n * k.v_damp.dot(&n))
+        } else {
+            V3::zeros()
+        };
         let mut ft = -t.ks * th.s + dash;
         let cap = t.mu * fn_;
         let norm = ft.norm();
@@ -249,7 +258,11 @@ pub fn evaluate(
         }
         let e_new = 0.5 * t.ks * th.s.norm_squared();
         let total = spring_dissipation(th, ft, e_new, v_prev, vt, ctx.work_dt);
-        let by_dashpot = -0.5 * (th.dash_prev.dot(&v_prev) + dash.dot(&vt)) * ctx.work_dt;
+        let by_dashpot = if damped {
+            -0.5 * (th.dash_prev.dot(&v_prev) + dash.dot(&vt)) * ctx.work_dt
+        } else {
+            0.0
+        };
         energy.el_tangential = e_new;
         energy.diss_tangential_dashpot = by_dashpot;
         energy.diss_tangential_slip = total - by_dashpot;

@@ -604,6 +604,7 @@ impl World {
         }
     }
 
+    #[inline(always)]
     fn pair_geometry(&self, a: usize, b: usize) -> Geometry {
         let d = self.pos[b] - self.pos[a];
         let dist = d.norm();
@@ -617,6 +618,7 @@ impl World {
         }
     }
 
+    #[inline(always)]
     fn wall_geometry(&self, p: usize, b: usize) -> Geometry {
         let pl = &self.planes[p];
         let delta = self.radius[b] - (self.pos[b] - pl.point).dot(&pl.normal);
@@ -632,6 +634,7 @@ impl World {
         }
     }
 
+    #[inline(always)]
     fn pair_kinematics(&self, a: usize, b: usize, g: &Geometry) -> Kinematics {
         let vb = self.vel[b] + self.omega[b].cross(&(-g.arm_b * g.n));
         let va = self.vel[a] + self.omega[a].cross(&(g.arm_a * g.n));
@@ -651,6 +654,7 @@ impl World {
         }
     }
 
+    #[inline(always)]
     fn wall_kinematics(&self, p: usize, b: usize, g: &Geometry) -> Kinematics {
         let w_roll = match self.conventions.wall_rolling_spin {
             WallRollingSpin::Omega => -self.omega[b],

@@ -22,36 +22,27 @@
 //! pool of 1 and of 2 threads; throughput in particle-steps/s (`Throughput::Elements`, the
 //! spheres).
 //!
-//! Measured with `cargo bench --bench lattice -- --measurement-time 10` (criterion medians,
-//! µs per step and M particle-steps/s), twice, at commit 5eb4c33. The 2-core machine was
-//! loaded by other engineers' builds and engine runs throughout (load average 5–6), so the
-//! absolute numbers are low and noisy, the second thread gains nothing, and only differences
-//! well beyond the spread between the two runs mean anything:
+//! Measured with `cargo bench --bench lattice -- --measurement-time 10` (criterion medians;
+//! the spread between runs is about ±10 %), at commit cbdf339 on the idle 2-core machine:
 //!
-//! | variant            | 1 thread, run A  | 1 thread, run B  | 2 threads, run A | 2 threads, run B |
-//! |--------------------|------------------|------------------|------------------|------------------|
-//! | normal-only        |  784 µs, 8.6 M/s |  848 µs, 8.0 M/s |  810 µs, 8.3 M/s |  924 µs, 7.3 M/s |
-//! | tangential         | 1156 µs, 5.8 M/s | 1146 µs, 5.9 M/s | 1111 µs, 6.1 M/s | 1110 µs, 6.1 M/s |
-//! | tangential+rolling | 1089 µs, 6.2 M/s | 1214 µs, 5.6 M/s |  888 µs, 7.6 M/s | 1347 µs, 5.0 M/s |
+//! | variant            | 1 thread                 | 2 threads |
+//! |--------------------|--------------------------|-----------|
+//! | normal-only        | 434 µs, 15.6 M p-steps/s | 294 µs    |
+//! | tangential         | 522 µs, 12.9 M p-steps/s | 376 µs    |
+//! | tangential+rolling | 626 µs, 10.8 M p-steps/s | 369 µs    |
 //!
-//! The load does not change instruction counts: `valgrind --tool=callgrind` on the same set-up
-//! (one thread, 20 steps after the warm-up, collection toggled on that loop only) counts
-//! 5.98 M instructions per step normal-only, 7.72 M with the tangential slot (+29 %), 8.97 M
-//! with tangential and rolling (+50 %). Of each difference 90 % and 86 % are in
-//! `law::evaluate` (1.18 / 2.75 / 3.83 M per step), while `memcpy`/`memmove`, the contact
-//! records moved by the merge, are 0.28 M per step in all three.
+//! (At 5eb4c33, before the core's block/gather/inlining work, callgrind counted 5.98 M
+//! instructions per step normal-only, 7.72 M with the tangential slot, 8.97 M with both, 90 %
+//! of each difference in `law::evaluate`.)
 //!
-//! Per-contact memory, the same in every variant: the core's contact record (private to
-//! `src/dem/world.rs`) is two `u32` body indices, `PairParams`, `History`, the last normal
-//! (`Vector3<f64>`) and an `Option<Box<_>>` for the accurate scheme; its slots are inline
-//! `Option`s, so an absent slot still occupies its bytes. From the public types (the bench
-//! prints them): `PairParams` 88 B + `History` 296 B + 8 + 24 + 8 = 424 B per contact record
-//! (all fields 8-aligned, so no padding), plus 152 B of per-step `Response` scratch. The
-//! difference between the variants is therefore slot work, not storage (yet: a core that gave
-//! normal-only contacts no slot storage would show here as a smaller normal-only step).
+//! Per-contact memory: the core's contact record (private to `src/dem/world.rs`) is two `u32`
+//! body indices, `PairParams`, `History` and an `Option<Box<_>>` for the accurate scheme. The
+//! rolling history is boxed (8 B when absent); the tangential one is an inline `Option`, so a
+//! normal-only contact still carries its bytes: the normal-only row pays no slot work, but some
+//! storage (the bench prints the sizes of the public types).
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use crossdem::dem::law::{History, Response};
+use crossdem::dem::law::History;
 use crossdem::dem::model::PairParams;
 use crossdem::dem::World;
 use crossdem::scene::format::{RollingSpec, TangentialSpec};
@@ -120,19 +111,16 @@ fn variants() -> Vec<(&'static str, Setup)> {
 }
 
 fn bench_lattice(c: &mut Criterion) {
-    let (pp, hist, resp) = (
+    let (pp, hist) = (
         std::mem::size_of::<PairParams>(),
         std::mem::size_of::<History>(),
-        std::mem::size_of::<Response>(),
     );
-    // Two u32 indices, the last normal and the accurate scheme's Option<Box<_>>.
-    let rest = 2 * std::mem::size_of::<u32>()
-        + std::mem::size_of::<nalgebra::Vector3<f64>>()
-        + std::mem::size_of::<Option<Box<[f64; 4]>>>();
+    // Two u32 indices and the accurate scheme's Option<Box<_>>.
+    let rest = 2 * std::mem::size_of::<u32>() + std::mem::size_of::<Option<Box<[f64; 4]>>>();
     let record = pp + hist + rest;
     eprintln!(
-        "per contact: PairParams {pp} B + History {hist} B + {rest} B = {record} B record, \
-         + Response {resp} B scratch (every variant)"
+        "per contact: PairParams {pp} B + History {hist} B + {rest} B = {record} B record \
+         (every variant), + 72 B of per-step force and torques"
     );
     let mut group = c.benchmark_group("lattice-6750");
     group.sample_size(20);

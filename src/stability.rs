@@ -1629,7 +1629,7 @@ normal = [0.0, 0.0, 1.0]
 
     /// What the stable step does not cover: the same lattice touching (no preload) with random
     /// velocities of 1e-3 m/s, whose contacts open and close every few steps. Each start or end
-    /// inside a step changes the energy by k·v²·dt²·φ(1−φ)/2 (φ its sub-step phase, README's
+    /// inside a step changes the energy by k·v²·dt²·φ(1−φ)/2 (φ its sub-step phase, docs/cases.md's
     /// stack9), in proportion to the energy, and here the changes add up to a gain that grows
     /// with (ω·dt)²: over 3000 steps ×1.00 at 0.05 of the single-contact step, ×1.01 at 0.1,
     /// ×1.41 at 0.3, ×3.1 at 0.4, ×14 at 0.5 and ×10¹¹ at 0.6 (0.83 of this lattice's stable

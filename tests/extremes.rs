@@ -447,16 +447,16 @@ fn the_extremes_table() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let _ = std::fs::write(root.join("target/extremes.md"), &table);
     assert!(wrong.is_empty(), "{}\n{table}", wrong.join("\n"));
-    // The documented table is this one, row for row, where every engine was measured.
+    // The documented table (docs/reliability.md; the README links to it) is this one, row for
+    // row, where every engine was measured.
     if present.iter().all(|&p| p) {
-        for doc in ["docs/reliability.md", "README.md"] {
-            let text = std::fs::read_to_string(root.join(doc)).unwrap();
-            let stale: Vec<&str> = table.lines().filter(|l| !text.contains(l)).collect();
-            assert!(
-                stale.is_empty(),
-                "{doc} lacks these rows of the extremes table (paste target/extremes.md):\n{}",
-                stale.join("\n")
-            );
-        }
+        let doc = "docs/reliability.md";
+        let text = std::fs::read_to_string(root.join(doc)).unwrap();
+        let stale: Vec<&str> = table.lines().filter(|l| !text.contains(l)).collect();
+        assert!(
+            stale.is_empty(),
+            "{doc} lacks these rows of the extremes table (paste target/extremes.md):\n{}",
+            stale.join("\n")
+        );
     }
 }

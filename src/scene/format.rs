@@ -1,7 +1,7 @@
 //! The scene file as written by people: serde types mirroring the TOML one to one.
 //!
 //! Every struct denies unknown keys, so a misspelt option is an error instead of a silent default.
-//! Defaults are documented on the field and in README.md ("Scene format").
+//! Defaults are documented on the field and in docs/scene-format.md.
 
 use super::strict::{exact, exact_opt};
 use serde::{Deserialize, Serialize};

@@ -11,7 +11,7 @@ use nalgebra::Vector3;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-/// Why dt is checked the way it is; repeated in the README.
+/// Why dt is checked the way it is; repeated in docs/physics.md ("Stable step").
 pub const CRITICAL_STEP_SAFETY_NOTE: &str =
     "dt must be below the stable step: the smallest limit of the single-contact modes (normal, \
      tangential, rolling, their coupling, the damped dashpot, over the lightest pair of each \

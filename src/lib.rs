@@ -12,6 +12,7 @@ pub mod cases;
 pub mod compare;
 pub mod converge;
 pub mod dem;
+pub mod diff;
 pub mod error;
 pub mod guards;
 pub mod integrity;

@@ -252,6 +252,32 @@ enum Command {
         #[command(flatten)]
         limits: LimitArgs,
     },
+    /// Find where two engines' runs of one scene part, which quantity led, and which convention
+    /// option explains it; writes DIR/diff.txt and DIR/reduced.toml (the spheres one step
+    /// before the parting, diffed again). Exit 0 when they agree, 1 when they part, 2 on error.
+    Diff {
+        /// Case name or path to a .toml scene (at most 64 spheres, unstaged).
+        case: String,
+        /// Side A: crossdem, crossdem@yade, crossdem@liggghts, yade, liggghts.
+        a: String,
+        /// Side B: crossdem, crossdem@yade, crossdem@liggghts, yade, liggghts.
+        b: String,
+        /// Relative bound, of each quantity's largest |value| over the window.
+        #[arg(long, default_value_t = 1e-12)]
+        rel: f64,
+        /// Absolute bound, added to the relative one.
+        #[arg(long, default_value_t = 0.0)]
+        abs: f64,
+        /// Simulated-time window T0,T1 in s (the runs stop at T1); default the whole run.
+        #[arg(long)]
+        window: Option<String>,
+        /// Output folder (default out/diff/<case>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Kill an external engine run after this many seconds.
+        #[arg(long, default_value_t = 600.0)]
+        timeout: f64,
+    },
     /// Run one case on a dt ladder in each engine and core variant: every summary metric's
     /// error against the best reference, the fitted order of convergence, and each run's cost.
     /// Writes DIR/converge.json, converge.html and <metric>-dt.svg / <metric>-time.svg.
@@ -686,6 +712,43 @@ fn run_cli(cli: Cli) -> Result<ExitCode, Error> {
             let rows = crossdem::bench::bench(&setup, &engines, timeout, plain);
             out!("{}", crossdem::bench::table(&setup, &rows, plain));
             Ok(ExitCode::SUCCESS)
+        }
+        Command::Diff {
+            case,
+            a,
+            b,
+            rel,
+            abs,
+            window,
+            out,
+            timeout,
+        } => {
+            use crossdem::diff;
+            let (a, b): (diff::Side, diff::Side) = (a.parse()?, b.parse()?);
+            for (name, v) in [("--rel", rel), ("--abs", abs)] {
+                if !(v.is_finite() && v >= 0.0) {
+                    return Err(Error::Usage(format!(
+                        "{name}: must be a finite number ≥ 0, got {v}"
+                    )));
+                }
+            }
+            let window = window.as_deref().map(diff::parse_window).transpose()?;
+            let setup = cases::load(&case)?;
+            let opts = diff::Options {
+                rel,
+                abs,
+                window,
+                out: out.unwrap_or_else(|| diff::default_out(&case)),
+                timeout: timeout_arg("--timeout", timeout)?,
+                reduce: true,
+            };
+            let o = diff::diff(&setup, a, b, &opts)?;
+            out!("{}", o.report);
+            Ok(if o.parting.is_some() {
+                ExitCode::from(1)
+            } else {
+                ExitCode::SUCCESS
+            })
         }
         Command::Converge {
             case,

@@ -31,3 +31,28 @@ pub fn exact(s: &Setup) -> BTreeMap<String, f64> {
 pub fn metric(s: &Summary, k: &str) -> f64 {
     s.metrics[k].unwrap_or_else(|| panic!("metric {k} undefined"))
 }
+
+/// Whether `engine` ("yade" or "liggghts") can run here. In CI a missing engine fails the test
+/// instead; elsewhere the test says loudly that it skips.
+pub fn have(engine: &str, what: &str) -> bool {
+    use crossdem::adapters::{liggghts, yade, AdapterOptions};
+    let opts = AdapterOptions::from_env();
+    let found = match engine {
+        "yade" => yade::locate(yade::Precision::Double, &opts).map(|_| ()),
+        _ => liggghts::locate(&opts).map(|_| ()),
+    };
+    match found {
+        Ok(()) => true,
+        Err(e) => {
+            assert!(
+                std::env::var_os("CI").is_none(),
+                "CI must have {engine}: {e}"
+            );
+            eprintln!(
+                "!!! {} NOT FOUND: {what} is SKIPPED here ({e})",
+                engine.to_uppercase()
+            );
+            false
+        }
+    }
+}

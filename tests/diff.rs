@@ -1,0 +1,121 @@
+//! `crossdem diff` on deliberately mismatched pairs (issue 16): each must part where the known
+//! convention acts and name it; two engines that agree must exit 0. The engines run live.
+
+mod common;
+
+use std::process::Command;
+
+fn diff(args: &[&str], out: &std::path::Path) -> (i32, String) {
+    let o = Command::new(env!("CARGO_BIN_EXE_crossdem"))
+        .arg("diff")
+        .args(args)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .expect("crossdem runs");
+    let text = String::from_utf8_lossy(&o.stdout).into_owned();
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    (o.status.code().unwrap_or(-1), format!("{text}{err}"))
+}
+
+/// The core's default (projected tangential history) against YADE (rotated): they part when
+/// the contact normal turns, the tangential force first, and the switch that explains it is
+/// `tangential_history`, which then reproduces YADE over the whole contact to round-off.
+#[test]
+fn core_against_yade_names_the_tangential_history() {
+    if !common::have("yade", "diff oblique-stick crossdem yade") {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let (code, text) = diff(
+        &["oblique-stick", "crossdem", "yade", "--rel", "1e-12"],
+        dir.path(),
+    );
+    assert_eq!(code, 1, "{text}");
+    assert!(text.contains("part at step 1"), "{text}");
+    assert!(text.contains("`a.fy` first"), "{text}");
+    assert!(
+        text.contains("suggest: tangential_history = \"rotate\" reproduces yade to"),
+        "{text}"
+    );
+    assert!(text.contains("(the whole window)"), "{text}");
+    let reduced = dir.path().join("reduced.toml");
+    assert!(reduced.exists(), "{text}");
+    crossdem::scene::load(&reduced).expect("the reduced scene is a valid scene");
+    assert!(
+        text.contains("reproduces it") || text.contains("parts again"),
+        "the reduced scene was diffed again: {text}"
+    );
+    assert!(dir.path().join("diff.txt").exists());
+}
+
+/// YADE stores the spring histories' increment of the set-up step, LIGGGHTS does not: on the
+/// rolling ball they part at step 1, on its spin, and `history_at_step0` explains it.
+#[test]
+fn yade_against_liggghts_names_the_step0_history() {
+    if !common::have("yade", "diff rolling-plane yade liggghts")
+        || !common::have("liggghts", "diff rolling-plane yade liggghts")
+    {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let (code, text) = diff(
+        &[
+            "rolling-plane",
+            "yade",
+            "liggghts",
+            "--rel",
+            "1e-9",
+            "--window",
+            "0,0.01",
+        ],
+        dir.path(),
+    );
+    assert_eq!(code, 1, "{text}");
+    assert!(text.contains("part at step 1 "), "{text}");
+    assert!(text.contains("`ball.wy` first"), "{text}");
+    assert!(
+        text.contains("suggest: history_at_step0 = \"skip\" reproduces liggghts to"),
+        "{text}"
+    );
+}
+
+/// The same law under the same conventions: the core and LIGGGHTS agree to 1e-9 over the
+/// whole damped drop (they agree to ~3e-13), and diff says so with exit 0.
+#[test]
+fn core_and_liggghts_agree_on_the_damped_drop() {
+    if !common::have("liggghts", "diff drop-damped crossdem liggghts") {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let (code, text) = diff(
+        &["drop-damped", "crossdem", "liggghts", "--rel", "1e-9"],
+        dir.path(),
+    );
+    assert_eq!(code, 0, "{text}");
+    assert!(text.contains("agree:"), "{text}");
+}
+
+/// Bad sides and oversized scenes are refused with exit 2, naming what is allowed.
+#[test]
+fn refusals_name_what_is_allowed() {
+    let dir = tempfile::tempdir().unwrap();
+    let (code, text) = diff(&["drop-damped", "crossdem", "lammps"], dir.path());
+    assert_eq!(code, 2, "{text}");
+    assert!(text.contains("crossdem@yade"), "{text}");
+    let (code, text) = diff(&["lattice", "crossdem", "crossdem@yade"], dir.path());
+    assert_eq!(code, 2, "{text}");
+    assert!(text.contains("at most 64"), "{text}");
+    let (code, text) = diff(
+        &[
+            "drop-damped",
+            "crossdem",
+            "crossdem@yade",
+            "--window",
+            "0.5,0.1",
+        ],
+        dir.path(),
+    );
+    assert_eq!(code, 2, "{text}");
+    assert!(text.contains("--window"), "{text}");
+}

@@ -17,6 +17,9 @@
 //! Finally the spheres' state one row before the parting, from side A, is written as a scene
 //! (`DIR/reduced.toml`, contact histories not carried: a scene has none) and diffed again.
 //!
+//! `DIR/diff.html` plots |Δ| of the parting body's quantities against time, the parting marked,
+//! above the text report.
+//!
 //! Scope: bodies, not contacts. Per-contact quantities (spring histories, arms) from YADE's
 //! interactions and LIGGGHTS' `pair/gran/local` are not read yet; the chain is of the bodies'
 //! quantities, and the reduced scene holds every sphere (diff takes scenes of at most
@@ -457,6 +460,7 @@ pub fn diff(setup: &Setup, a: Side, b: Side, opts: &Options) -> Result<Outcome> 
         &format!("{body}."),
         &rows,
     ));
+    let plots = plots(&ta, &tb, &p, opts);
     let explained_by = explain(&prepared, a, b, (&ta, &tb), &p, opts, &mut r)?;
     if opts.reduce {
         reduce(
@@ -470,6 +474,11 @@ pub fn diff(setup: &Setup, a: Side, b: Side, opts: &Options) -> Result<Outcome> 
             &mut r,
         )?;
     }
+    let title = format!("diff {}: {a} vs {b}", setup.name);
+    write_file(
+        &opts.out.join("diff.html"),
+        html(&title, &r, &plots).as_bytes(),
+    )?;
     finish(
         opts,
         Outcome {
@@ -478,6 +487,62 @@ pub fn diff(setup: &Setup, a: Side, b: Side, opts: &Options) -> Result<Outcome> 
             report: r,
         },
     )
+}
+
+/// |Δ| against time of the parting body's quantities that part, the parting step marked.
+fn plots(a: &Trace, b: &Trace, p: &Parting, opts: &Options) -> Vec<String> {
+    use crate::report::plot;
+    let body = p.column.split('.').next().unwrap_or("");
+    let Some(t) = a.get("t") else {
+        return Vec::new();
+    };
+    let span = (t[0], *t.last().unwrap_or(&t[0]));
+    p.chain
+        .iter()
+        .filter(|(c, _)| c.split('.').next() == Some(body))
+        .take(8)
+        .filter_map(|(c, _)| {
+            let (va, vb) = (a.get(c)?, b.get(c)?);
+            let d: Vec<f64> = va.iter().zip(vb).map(|(x, y)| (x - y).abs()).collect();
+            let scale = va
+                .iter()
+                .chain(vb)
+                .map(|x| x.abs())
+                .filter(|x| x.is_finite())
+                .fold(0.0, f64::max);
+            let bound = opts.abs + opts.rel * scale;
+            Some(plot::diff(&plot::DiffPlot {
+                title: format!("|Δ {c}|"),
+                y_desc: "|Δ|".into(),
+                curve: plot::Curve {
+                    engine: "crossdem".into(),
+                    points: plot::downsample(t, &d, 2000),
+                },
+                span,
+                tolerance: vec![(span.0, bound), (span.1, bound)],
+                window: opts.window,
+                first_exceeded: Some(p.t),
+            }))
+        })
+        .collect()
+}
+
+fn html(title: &str, report: &str, plots: &[String]) -> String {
+    use crate::report::html::esc;
+    let mut h = format!(
+        "<!doctype html>\n<html><head><meta charset=\"utf-8\"><title>{t}</title>\
+         <style>body{{font-family:sans-serif;margin:2em}}pre{{font-size:12px}}\
+         .plots svg{{margin:4px}}</style></head><body><h1>{t}</h1>\n",
+        t = esc(title)
+    );
+    h.push_str("<div class=\"plots\">");
+    for p in plots {
+        h.push_str(p);
+    }
+    h.push_str("</div>\n<pre>");
+    h.push_str(&esc(report));
+    h.push_str("</pre></body></html>\n");
+    h
 }
 
 fn finish(opts: &Options, o: Outcome) -> Result<Outcome> {

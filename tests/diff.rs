@@ -47,6 +47,11 @@ fn core_against_yade_names_the_tangential_history() {
         "the reduced scene was diffed again: {text}"
     );
     assert!(dir.path().join("diff.txt").exists());
+    let html = std::fs::read_to_string(dir.path().join("diff.html")).unwrap();
+    assert!(
+        html.contains("<svg") && html.contains("|Δ a.fy|"),
+        "the plots are in the report"
+    );
 }
 
 /// YADE stores the spring histories' increment of the set-up step, LIGGGHTS does not: on the

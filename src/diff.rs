@@ -26,10 +26,12 @@
 //! [`MAX_SPHERES`]).
 
 use crate::adapters::{self, AdapterOptions};
+use crate::dem::{ContactProbe, World};
 use crate::error::{Error, Result};
 use crate::run::{run_core, Engine, RunOptions};
 use crate::scene::{Conventions, Field, Setup, Track};
 use crate::trace::Trace;
+use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::str::FromStr;
@@ -646,6 +648,26 @@ fn explain(
                     format!("; the rest of {b}'s conventions carries it further")
                 }
             );
+            // The same two core runs, contact by contact: which contact quantity led.
+            let steps = (p.row + 20).min(prepared.steps as usize);
+            let chain = contact_chain(
+                &contact_series(prepared, ca, steps)?,
+                &contact_series(prepared, *c, steps)?,
+                opts.rel,
+                opts.abs,
+            );
+            if !chain.is_empty() {
+                let text: Vec<String> = chain
+                    .iter()
+                    .take(8)
+                    .map(|(k, contact, q)| format!("{contact} {q} (step {k})"))
+                    .collect();
+                let _ = writeln!(
+                    r,
+                    "contact chain (the core under {a}'s set, and with {name} switched): {}",
+                    text.join(" → ")
+                );
+            }
             let upto_b = fb.as_ref().map_or(core_b.len() - 1, |q| q.row);
             let _ = writeln!(
                 r,
@@ -666,6 +688,75 @@ fn explain(
         }
     };
     Ok(explained)
+}
+
+/// Each contact's probes by step, keyed by its two bodies' names.
+type ContactSeries = BTreeMap<(String, String), Vec<(usize, ContactProbe)>>;
+
+/// Each contact's probes over the first `steps` steps of the core under `c`.
+fn contact_series(setup: &Setup, c: Conventions, steps: usize) -> Result<ContactSeries> {
+    let mut s = setup.clone();
+    s.conventions = c;
+    let mut w = World::new(&s)?;
+    let mut out: BTreeMap<_, Vec<_>> = BTreeMap::new();
+    for step in 0..=steps {
+        if step > 0 {
+            w.step()?;
+        }
+        for p in w.probe() {
+            out.entry((p.a.describe(setup), p.b.describe(setup)))
+                .or_default()
+                .push((step, p));
+        }
+    }
+    Ok(out)
+}
+
+/// Which contact quantity parts first between two core runs: the spring before the force
+/// before the overlap, say. `(step, contact, quantity)` in order of their first parting.
+fn contact_chain(
+    a: &ContactSeries,
+    b: &ContactSeries,
+    rel: f64,
+    abs: f64,
+) -> Vec<(usize, String, &'static str)> {
+    type Get = fn(&ContactProbe) -> [f64; 3];
+    // In the order a step computes them (springs, then forces, then the motion's overlap), which
+    // orders quantities that part at the same step: the cause first.
+    let families: [(&str, Get); 5] = [
+        ("tangential spring", |p| p.spring.into()),
+        ("rolling spring", |p| p.rolling.into()),
+        ("tangential force", |p| p.ft.into()),
+        ("normal force", |p| [p.fn_, 0.0, 0.0]),
+        ("overlap", |p| [p.delta, 0.0, 0.0]),
+    ];
+    let mut chain = Vec::new();
+    for (rank, (name, get)) in families.into_iter().enumerate() {
+        let scale = a
+            .values()
+            .chain(b.values())
+            .flatten()
+            .flat_map(|(_, p)| get(p))
+            .map(f64::abs)
+            .filter(|x| x.is_finite())
+            .fold(0.0, f64::max);
+        let bound = abs + rel * scale;
+        for (key, sa) in a {
+            let Some(sb) = b.get(key) else { continue };
+            let by_step: BTreeMap<usize, &ContactProbe> = sb.iter().map(|(k, p)| (*k, p)).collect();
+            let first = sa.iter().find_map(|(k, pa)| {
+                let pb = by_step.get(k)?;
+                let (x, y) = (get(pa), get(pb));
+                let d = (0..3).map(|i| (x[i] - y[i]).abs()).fold(0.0, f64::max);
+                (d.is_nan() || d > bound).then_some(*k)
+            });
+            if let Some(k) = first {
+                chain.push((k, rank, format!("{}–{}", key.0, key.1), name));
+            }
+        }
+    }
+    chain.sort();
+    chain.into_iter().map(|(k, _, c, q)| (k, c, q)).collect()
 }
 
 fn describe(c: &Conventions) -> String {

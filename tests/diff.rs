@@ -39,6 +39,11 @@ fn core_against_yade_names_the_tangential_history() {
         "{text}"
     );
     assert!(text.contains("(the whole window)"), "{text}");
+    // Contact by contact (the core under each set): the tangential spring leads.
+    assert!(
+        text.contains("contact chain") && text.contains("tangential spring (step"),
+        "{text}"
+    );
     let reduced = dir.path().join("reduced.toml");
     assert!(reduced.exists(), "{text}");
     crossdem::scene::load(&reduced).expect("the reduced scene is a valid scene");
@@ -83,6 +88,8 @@ fn yade_against_liggghts_names_the_step0_history() {
         text.contains("suggest: history_at_step0 = \"skip\" reproduces liggghts to"),
         "{text}"
     );
+    // The rolling spring's increment of the set-up step is where it begins.
+    assert!(text.contains("(`ball`) rolling spring (step 0)"), "{text}");
 }
 
 /// The same law under the same conventions: the core and LIGGGHTS agree to 1e-9 over the

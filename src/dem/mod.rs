@@ -11,4 +11,4 @@ pub mod specimen;
 mod world;
 
 pub use energy::Energy;
-pub use world::{Findings, Found, StageTimers, World};
+pub use world::{ContactProbe, Findings, Found, StageTimers, World};

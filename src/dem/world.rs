@@ -150,6 +150,21 @@ pub struct Found {
     pub received: f64,
 }
 
+/// One contact's state (see [`World::probe`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactProbe {
+    pub a: Body,
+    pub b: Body,
+    /// Overlap, m.
+    pub delta: f64,
+    /// Normal and tangential force on b, N.
+    pub fn_: f64,
+    pub ft: V3,
+    /// Tangential and rolling spring elongations (m, rad).
+    pub spring: V3,
+    pub rolling: V3,
+}
+
 /// What the last force evaluation saw, for [`crate::guards::Monitor`]: each a comparison in a
 /// loop the step runs anyway.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -1112,6 +1127,49 @@ impl World {
         acc.diss_tangential_dashpot += e.diss_tangential_dashpot;
         acc.diss_tangential_slip += e.diss_tangential_slip;
         acc.diss_rolling += e.diss_rolling;
+    }
+
+    /// Every contact's state at the last force evaluation, for `crossdem diff`: its bodies,
+    /// overlap, the force on b split into normal and tangential parts, and the springs'
+    /// elongations (zero for an absent slot).
+    pub fn probe(&self) -> Vec<ContactProbe> {
+        let split = |n: V3, f: V3| (n.dot(&f), f - n * n.dot(&f));
+        let springs = |h: &History| {
+            (
+                h.tangential.map_or(V3::zeros(), |t| t.s),
+                h.rolling.as_deref().map_or(V3::zeros(), |r| r.s),
+            )
+        };
+        let mut out = Vec::with_capacity(self.pairs.len() + self.walls.len());
+        for (c, p) in self.pairs.iter().zip(&self.pushes) {
+            let g = self.pair_geometry(c.a as usize, c.b as usize);
+            let (fn_, ft) = split(g.n, p.force_b);
+            let (spring, rolling) = springs(&c.history);
+            out.push(ContactProbe {
+                a: Body::Sphere(c.a as usize),
+                b: Body::Sphere(c.b as usize),
+                delta: g.delta,
+                fn_,
+                ft,
+                spring,
+                rolling,
+            });
+        }
+        for (c, r) in self.walls.iter().zip(&self.wall_resp) {
+            let g = self.wall_geometry(c.a as usize, c.b as usize);
+            let (fn_, ft) = split(g.n, r.force_b);
+            let (spring, rolling) = springs(&c.history);
+            out.push(ContactProbe {
+                a: Body::Plane(c.a as usize),
+                b: Body::Sphere(c.b as usize),
+                delta: g.delta,
+                fn_,
+                ft,
+                spring,
+                rolling,
+            });
+        }
+        out
     }
 
     /// What the guards need from the last force evaluation.

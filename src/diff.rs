@@ -267,18 +267,7 @@ pub fn first_parting(
         )));
     }
     let (lo, hi) = window_rows(&ta[..n], window);
-    // A quantity's scale is its family's on its body (x, y, z together; vx, vy, vz; …): a
-    // component that stays near zero (a resting ball's vz) is not judged on its own round-off.
-    let mut scales = std::collections::BTreeMap::<String, f64>::new();
-    for s in a.series.iter().filter(|s| compared(&s.name)) {
-        let Some(vb) = b.get(&s.name) else { continue };
-        let m = (lo..hi)
-            .map(|k| s.values[k].abs().max(vb[k].abs()))
-            .filter(|x| x.is_finite())
-            .fold(0.0, f64::max);
-        let e = scales.entry(family(&s.name)).or_insert(0.0);
-        *e = e.max(m);
-    }
+    let scales = family_scales(a, b, lo..hi);
     let mut first: Option<(usize, f64, String)> = None;
     let mut chain = Vec::new();
     for s in a.series.iter().filter(|s| compared(&s.name)) {
@@ -312,25 +301,39 @@ pub fn first_parting(
     }))
 }
 
-/// The largest relative difference (over each column's scale) up to row `upto`, exclusive.
-fn max_rel(a: &Trace, b: &Trace, upto: usize) -> f64 {
-    let mut worst = 0.0f64;
-    let mut scales = std::collections::BTreeMap::<String, f64>::new();
+/// Each quantity family's scale over `rows`: its largest finite |value| on either side. A
+/// quantity is judged on its family's scale on its body (x, y, z together; vx, vy, vz; …), so
+/// that a component that stays near zero (a resting ball's vz) is not judged on its own
+/// round-off.
+fn family_scales(a: &Trace, b: &Trace, rows: std::ops::Range<usize>) -> BTreeMap<String, f64> {
+    let mut scales = BTreeMap::new();
     for s in a.series.iter().filter(|s| compared(&s.name)) {
         let Some(vb) = b.get(&s.name) else { continue };
-        let n = upto.min(s.values.len()).min(vb.len());
-        let m = (0..n)
+        let m = rows
+            .clone()
             .map(|k| s.values[k].abs().max(vb[k].abs()))
+            .filter(|x| x.is_finite())
             .fold(0.0, f64::max);
-        let e = scales.entry(family(&s.name)).or_insert(0.0);
+        let e = scales.entry(family(&s.name)).or_insert(0.0f64);
         *e = e.max(m);
     }
+    scales
+}
+
+/// The largest relative difference (over each quantity's family scale) up to row `upto`,
+/// exclusive.
+fn max_rel(a: &Trace, b: &Trace, upto: usize) -> f64 {
+    let rows = a.series.first().map_or(0, |s| s.values.len());
+    let rows = upto
+        .min(rows)
+        .min(b.series.first().map_or(0, |s| s.values.len()));
+    let scales = family_scales(a, b, 0..rows);
+    let mut worst = 0.0f64;
     for s in a.series.iter().filter(|s| compared(&s.name)) {
         let Some(vb) = b.get(&s.name) else { continue };
-        let n = upto.min(s.values.len()).min(vb.len());
         let scale = scales.get(&family(&s.name)).copied().unwrap_or(0.0);
         if scale > 0.0 {
-            for (x, y) in s.values[..n].iter().zip(&vb[..n]) {
+            for (x, y) in s.values[..rows].iter().zip(&vb[..rows]) {
                 worst = worst.max((x - y).abs() / scale);
             }
         }

@@ -410,10 +410,7 @@ impl World {
         let moved = if accurate {
             self.half_kick();
             self.predict_sync();
-            self.pos
-                .par_iter_mut()
-                .zip(self.vel.par_iter())
-                .for_each(|(x, v)| *x += v * dt);
+            self.drift();
             None
         } else {
             Some(self.kick_drift())
@@ -463,10 +460,7 @@ impl World {
         if self.neighbours.built_at().len() != n {
             // No list built yet (World::new builds it): it is stale whatever moved.
             self.half_kick();
-            self.pos
-                .par_iter_mut()
-                .zip(self.vel.par_iter())
-                .for_each(|(x, v)| *x += v * dt);
+            self.drift();
             return f64::INFINITY;
         }
         let built = self.neighbours.built_at();
@@ -566,6 +560,15 @@ impl World {
             .zip(self.torque.par_iter())
             .zip(self.inv_inertia.par_iter())
             .for_each(|((w, t), ii)| *w += t * (ii * h));
+    }
+
+    /// x_{n+1} = x_n + dt·v_{n+½}.
+    fn drift(&mut self) {
+        let dt = self.dt;
+        self.pos
+            .par_iter_mut()
+            .zip(self.vel.par_iter())
+            .for_each(|(x, v)| *x += v * dt);
     }
 
     /// v_{n+1} ≈ v_{n+½} + dt/2·a_n, to O(dt²): the dashpot force it gives is O(dt²) from
@@ -1140,36 +1143,28 @@ impl World {
                 h.rolling.as_deref().map_or(V3::zeros(), |r| r.s),
             )
         };
-        let mut out = Vec::with_capacity(self.pairs.len() + self.walls.len());
-        for (c, p) in self.pairs.iter().zip(&self.pushes) {
+        let probe = |a: Body, c: &Contact, g: Geometry, f: V3| {
+            let (fn_, ft) = split(g.n, f);
+            let (spring, rolling) = springs(&c.history);
+            ContactProbe {
+                a,
+                b: Body::Sphere(c.b as usize),
+                delta: g.delta,
+                fn_,
+                ft,
+                spring,
+                rolling,
+            }
+        };
+        let pairs = self.pairs.iter().zip(&self.pushes).map(|(c, p)| {
             let g = self.pair_geometry(c.a as usize, c.b as usize);
-            let (fn_, ft) = split(g.n, p.force_b);
-            let (spring, rolling) = springs(&c.history);
-            out.push(ContactProbe {
-                a: Body::Sphere(c.a as usize),
-                b: Body::Sphere(c.b as usize),
-                delta: g.delta,
-                fn_,
-                ft,
-                spring,
-                rolling,
-            });
-        }
-        for (c, r) in self.walls.iter().zip(&self.wall_resp) {
+            probe(Body::Sphere(c.a as usize), c, g, p.force_b)
+        });
+        let walls = self.walls.iter().zip(&self.wall_resp).map(|(c, r)| {
             let g = self.wall_geometry(c.a as usize, c.b as usize);
-            let (fn_, ft) = split(g.n, r.force_b);
-            let (spring, rolling) = springs(&c.history);
-            out.push(ContactProbe {
-                a: Body::Plane(c.a as usize),
-                b: Body::Sphere(c.b as usize),
-                delta: g.delta,
-                fn_,
-                ft,
-                spring,
-                rolling,
-            });
-        }
-        out
+            probe(Body::Plane(c.a as usize), c, g, r.force_b)
+        });
+        pairs.chain(walls).collect()
     }
 
     /// What the guards need from the last force evaluation.

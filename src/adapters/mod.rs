@@ -232,6 +232,36 @@ pub(crate) fn plain_done(stdout: &str, steps: u64) -> std::result::Result<String
     }
 }
 
+/// A plain run that exited 0, judged by its closing line ([`plain_done`]): its time, or the
+/// engine error naming `what` ("plain deck", "plain script"), the work directory kept if asked.
+pub(crate) fn plain_result(
+    engine: &str,
+    setup: &Setup,
+    what: &str,
+    done: &process::Finished,
+    work: WorkDir,
+) -> Result<PlainRun> {
+    match plain_done(&done.stdout, setup.steps) {
+        Ok(line) => {
+            work.finish();
+            Ok(PlainRun {
+                wall: done.wall,
+                done: line,
+            })
+        }
+        Err(why) => {
+            let kept = work.finish();
+            Err(engine_error(
+                engine,
+                setup,
+                format!("{what}: {why}"),
+                &done.stderr,
+                kept.as_deref(),
+            ))
+        }
+    }
+}
+
 /// A work directory that disappears unless kept, on every exit path: dropped, finished, or
 /// swept by a signal's cleanup ([`crate::lifecycle::work_dir`]).
 pub(crate) struct WorkDir {

@@ -307,25 +307,7 @@ pub fn run_plain(setup: &Setup, deck: &str, opts: &AdapterOptions) -> Result<sup
     let inv = invocation_of(&inst, opts, work.path(), setup, "plain.in", &extra)?;
     let (done, work) = finished(process::run(&inv), work, setup)?;
     // Under MPI the screen is rank 0's; the log holds the closing line too.
-    match super::plain_done(&done.stdout, setup.steps) {
-        Ok(line) => {
-            work.finish();
-            Ok(super::PlainRun {
-                wall: done.wall,
-                done: line,
-            })
-        }
-        Err(why) => {
-            let kept = work.finish();
-            Err(engine_error(
-                ENGINE,
-                setup,
-                format!("plain deck: {why}"),
-                &done.stderr,
-                kept.as_deref(),
-            ))
-        }
-    }
+    super::plain_result(ENGINE, setup, "plain deck", &done, work)
 }
 
 /// Generates, runs and reads back a scene in LIGGGHTS.

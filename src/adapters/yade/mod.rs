@@ -1106,25 +1106,7 @@ pub fn run_plain(setup: &Setup, script: &str, opts: &AdapterOptions) -> Result<s
             return Err(run_error(ENGINE, setup, &f, dir.as_deref()));
         }
     };
-    match super::plain_done(&done.stdout, setup.steps) {
-        Ok(line) => {
-            work.finish();
-            Ok(super::PlainRun {
-                wall: done.wall,
-                done: line,
-            })
-        }
-        Err(why) => {
-            let dir = work.finish();
-            Err(engine_error(
-                ENGINE,
-                setup,
-                format!("plain script: {why}"),
-                &done.stderr,
-                dir.as_deref(),
-            ))
-        }
-    }
+    super::plain_result(ENGINE, setup, "plain script", &done, work)
 }
 
 /// Generates, runs and reads back a scene in YADE.

@@ -27,5 +27,6 @@ pub mod stability;
 pub mod summary;
 pub mod trace;
 pub mod verify;
+pub mod vtk;
 
 pub use error::Error;

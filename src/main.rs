@@ -185,6 +185,14 @@ enum Command {
         /// wall arm, step-0 history, wall rolling spin); the output is named crossdem@ENGINE.
         #[arg(long = "as", value_enum, value_name = "ENGINE")]
         as_engine: Option<Engine>,
+        /// Write the core's final state (positions, radii, masses, velocities, spins) to FILE as
+        /// a packing a scene can start from (`[packing] file = "FILE"`); every number round-trips.
+        #[arg(long, value_name = "FILE")]
+        write_packing: Option<PathBuf>,
+        /// Write every trace row's particles as ParaView files into DIR (VTK XML PolyData,
+        /// DIR/<engine>_NNNNNN.vtp, and the time collection DIR/<engine>.pvd).
+        #[arg(long, value_name = "DIR")]
+        vtk: Option<PathBuf>,
         #[command(flatten)]
         external: ExternalArgs,
         #[command(flatten)]
@@ -487,6 +495,8 @@ fn run_cli(cli: Cli) -> Result<ExitCode, Error> {
             threads,
             quiet,
             as_engine,
+            write_packing,
+            vtk,
             external,
             limits,
         } => {
@@ -541,7 +551,14 @@ fn run_cli(cli: Cli) -> Result<ExitCode, Error> {
                     e.knob(setup.output_every as u64).1
                 );
             }
-            let mut outcome = run::run(&setup, engine, &opts)?;
+            let extras = run::Extras {
+                packing: write_packing.clone(),
+                vtk: vtk.map(|d| (d, mimic.clone().unwrap_or(engine.name().into()))),
+            };
+            let mut outcome = run::run_with(&setup, engine, &opts, &extras)?;
+            if let Some(p) = &write_packing {
+                outln!("packing written to {}", p.display());
+            }
             if let Some(name) = mimic {
                 outcome.summary.run.engine = name;
             }

@@ -214,6 +214,12 @@ pub fn count(x: f64) -> String {
     }
 }
 
+/// The most spheres [`check_spheres`] admits under these limits: what bounds a packing file
+/// before it is read.
+pub fn max_spheres(limits: &Limits) -> u64 {
+    limits.memory / (BYTES_PER_SPHERE + CONTACTS_PER_SPHERE * BYTES_PER_CONTACT)
+}
+
 /// The estimate's sphere and contact part alone, before any sphere is generated: refuses a grid
 /// whose spheres could not even be allocated.
 pub fn check_spheres(spheres: f64, limits: &Limits) -> Result<(), String> {

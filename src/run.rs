@@ -394,8 +394,56 @@ pub fn accumulates_metrics(setup: &Setup) -> bool {
     crate::accumulate::covers(setup)
 }
 
+/// What a core run writes besides its trace: its final state as a packing (`run
+/// --write-packing`), and every trace row's particles for ParaView (`run --vtk`).
+#[derive(Debug, Default, Clone)]
+pub struct Extras {
+    pub packing: Option<std::path::PathBuf>,
+    /// The directory, and the name of the collection in it (the run's engine name).
+    pub vtk: Option<(std::path::PathBuf, String)>,
+}
+
 /// Runs the Rust core on a validated scene.
 pub fn run_core(setup: &Setup, opts: &RunOptions) -> Result<(Trace, Summary)> {
+    run_core_with(setup, opts, &Extras::default())
+}
+
+/// The particles of the world as a ParaView frame.
+fn vtk_frame(w: &mut crate::vtk::Writer, world: &World, materials: &[usize]) -> Result<()> {
+    w.frame(&crate::vtk::Frame {
+        time: world.time(),
+        position: &world.pos,
+        radius: &world.radius,
+        velocity: &world.vel,
+        spin: Some(&world.omega),
+        force: Some(&world.force),
+        material: materials,
+    })
+}
+
+/// Writes the world's state as a crossdem packing, whole or not at all.
+pub fn write_packing(path: &Path, setup: &Setup, w: &World) -> Result<()> {
+    let csv = crate::scene::packing::to_csv(setup.spheres.iter().enumerate().map(|(i, s)| {
+        crate::scene::packing::State {
+            name: s.name.as_deref(),
+            material: &setup.materials[s.material].name,
+            radius: w.radius[i],
+            mass: w.mass[i],
+            position: w.pos[i],
+            velocity: w.vel[i],
+            spin: w.omega[i],
+            fixed: s.fixed,
+        }
+    }));
+    write_atomic(path, csv.as_bytes())
+}
+
+/// [`run_core`], writing the [`Extras`] asked for.
+pub fn run_core_with(
+    setup: &Setup,
+    opts: &RunOptions,
+    extras: &Extras,
+) -> Result<(Trace, Summary)> {
     check_resources(setup, opts.trace_file.is_some(), &opts.limits)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(opts.threads.unwrap_or(0))
@@ -415,6 +463,11 @@ pub fn run_core(setup: &Setup, opts: &RunOptions) -> Result<(Trace, Summary)> {
         let pb = progress_bar(setup.steps, opts.progress, &setup.name);
         let start = Instant::now();
         let mut w = World::new(setup)?;
+        let materials: Vec<usize> = setup.spheres.iter().map(|s| s.material).collect();
+        let mut vtk = match &extras.vtk {
+            Some((dir, stem)) => Some(crate::vtk::Writer::new(dir, stem)?),
+            None => None,
+        };
         let mut guards = crate::guards::Monitor::new(setup, "crossdem");
         guards.contacts(&w)?;
         let solid = specimen::solid_volume(setup);
@@ -446,6 +499,9 @@ pub fn run_core(setup: &Setup, opts: &RunOptions) -> Result<(Trace, Summary)> {
             &mut guards,
             acc.as_mut(),
         )?;
+        if let Some(v) = vtk.as_mut() {
+            vtk_frame(v, &w, &materials)?;
+        }
         let every = setup.output_every as u64;
         let mut n = 0;
         let mut done = false;
@@ -472,6 +528,9 @@ pub fn run_core(setup: &Setup, opts: &RunOptions) -> Result<(Trace, Summary)> {
                     &mut guards,
                     acc.as_mut(),
                 )?;
+                if let Some(v) = vtk.as_mut() {
+                    vtk_frame(v, &w, &materials)?;
+                }
             } else if let Some(a) = acc.as_mut() {
                 // The metrics read every step (crate::accumulate); the energy is at hand.
                 let (row, e) = row_of(setup, &ecols, &mut w, None);
@@ -488,8 +547,11 @@ pub fn run_core(setup: &Setup, opts: &RunOptions) -> Result<(Trace, Summary)> {
             }
         }
         pb.finish_and_clear();
-        let trace = trace.finish()?;
         let wall = start.elapsed().as_secs_f64();
+        if let Some(p) = &extras.packing {
+            write_packing(p, setup, &w)?;
+        }
+        let trace = trace.finish()?;
         let mut info = run_info_steps(setup, "crossdem", threads, wall, n);
         info.stages = specimen::stage_ends(&ctl);
         info.guards = Some(guards.finish());
@@ -621,12 +683,43 @@ pub struct Outcome {
 }
 
 pub fn run(setup: &Setup, engine: Engine, opts: &RunOptions) -> Result<Outcome> {
+    run_with(setup, engine, opts, &Extras::default())
+}
+
+/// [`run`], with the core's [`Extras`]; the external engines do not write them (yet), so
+/// asking one for them is a usage error, not a silent omission.
+pub fn run_with(
+    setup: &Setup,
+    engine: Engine,
+    opts: &RunOptions,
+    extras: &Extras,
+) -> Result<Outcome> {
+    if engine != Engine::Crossdem && (extras.packing.is_some() || extras.vtk.is_some()) {
+        return Err(Error::Usage(format!(
+            "--write-packing and --vtk write the core's state; {} runs do not write them yet \
+             (run the core, or the core under that engine's conventions with --as)",
+            engine.name()
+        )));
+    }
+    if extras.vtk.is_some() {
+        let rows = setup.steps.div_ceil(setup.output_every as u64) + 1;
+        let bytes = crate::vtk::estimate(setup.spheres.len(), rows);
+        if bytes > opts.limits.disk as f64 {
+            return Err(Error::Usage(format!(
+                "--vtk: {rows} frames of {} spheres may take up to {}, above the disk limit of \
+                 {} (--max-disk); raise output.every or --max-disk",
+                setup.spheres.len(),
+                crate::resources::Bytes(bytes),
+                crate::resources::Bytes(opts.limits.disk as f64)
+            )));
+        }
+    }
     if engine != Engine::Crossdem {
         // The engines' traces are read back whole (the core checks its own in run_core).
         check_resources(setup, false, &opts.limits)?;
     }
     let (trace, summary) = match engine {
-        Engine::Crossdem => run_core(setup, opts)?,
+        Engine::Crossdem => run_core_with(setup, opts, extras)?,
         Engine::Analytic => run_analytic(setup)?,
         Engine::Yade | Engine::Liggghts => {
             let ext = match engine {

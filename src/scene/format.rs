@@ -44,6 +44,9 @@ pub struct SceneFile {
     pub contacts: Vec<ContactRuleSpec>,
     #[serde(default)]
     pub spheres: Vec<SphereSpec>,
+    /// Spheres read from a file (docs/scene-format.md, "Packings"), after `spheres`.
+    #[serde(default)]
+    pub packing: Option<super::packing::PackingSpec>,
     #[serde(default)]
     pub grids: Vec<GridSpec>,
     #[serde(default)]

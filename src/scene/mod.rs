@@ -4,6 +4,7 @@
 
 pub mod format;
 mod grid;
+pub mod packing;
 mod strict;
 mod text;
 mod validate;

@@ -612,6 +612,89 @@ pub(super) fn validate(
             fixed: s.fixed,
         });
     }
+    // The packing's spheres, each error naming the packing file and its line.
+    let mut packed_lines = Vec::new();
+    if let Some(pk) = &f.packing {
+        let file = super::packing::resolve(path, &pk.file);
+        let packed = super::packing::read(&file, pk, crate::resources::max_spheres(limits))
+            .map_err(|e| {
+                // A packing that cannot be read is the scene's field too: say which.
+                if e.field == "packing.types" || e.field == "packing.material" {
+                    c.err(e.field, format!("{} ({})", e.message, file.display()))
+                } else {
+                    e
+                }
+            })?;
+        let pc = Checker { file: &file };
+        let formula = |rho: f64, r: f64| rho * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+        for s in packed {
+            let p = format!("line {}", s.line);
+            let material = mat_index.get(s.material.as_str()).copied().ok_or_else(|| {
+                pc.err(
+                    format!("{p}, material"),
+                    format!(
+                        "unknown material {}; the scene defines: {}",
+                        shown(&s.material),
+                        listed(f.materials.iter().map(|m| m.name.as_str()))
+                    ),
+                )
+            })?;
+            let radius = pc.positive(&format!("{p}, radius"), s.radius, "m")?;
+            let mass = match (s.mass, s.density, materials[material].density) {
+                (Some(m), _, _) => pc.positive(&format!("{p}, mass"), m, "kg")?,
+                (None, Some(rho), Some(rho_m)) if rho != rho_m => {
+                    return Err(pc.err(
+                        format!("{p}, density"),
+                        format!(
+                            "{} kg/m³ is not the density {} kg/m³ of material {}: give the                              material no density to keep each atom's own",
+                            Num(rho),
+                            Num(rho_m),
+                            shown(&materials[material].name)
+                        ),
+                    ))
+                }
+                (None, Some(rho), _) | (None, None, Some(rho)) => {
+                    let rho = pc.positive(&format!("{p}, density"), rho, "kg/m³")?;
+                    pc.positive(&format!("{p}, radius"), formula(rho, radius), "kg of mass")?
+                }
+                (None, None, None) => {
+                    return Err(c.err(
+                        "packing.material",
+                        format!(
+                            "material {} has no density and the packing format carries no                              mass: give the material a density",
+                            shown(&materials[material].name)
+                        ),
+                    ))
+                }
+            };
+            if let Some(n) = &s.name {
+                pc.name(&format!("{p}, name"), n)?;
+                if names.insert(n.clone(), spheres.len()).is_some() {
+                    return Err(pc.err(
+                        format!("{p}, name"),
+                        format!("duplicate body name {}", shown(n)),
+                    ));
+                }
+            }
+            if s.fixed && (s.velocity != Vector3::zeros() || s.spin != Vector3::zeros()) {
+                return Err(pc.err(
+                    format!("{p}, fixed"),
+                    "a fixed sphere does not move: give it no velocity and no spin",
+                ));
+            }
+            packed_lines.push(s.line);
+            spheres.push(Sphere {
+                name: s.name,
+                material,
+                radius,
+                mass,
+                position: s.position,
+                velocity: s.velocity,
+                spin: s.spin,
+                fixed: s.fixed,
+            });
+        }
+    }
     // Every grid's size is checked before the first one is generated.
     for (i, g) in f.grids.iter().enumerate() {
         for (k, n) in g.counts.iter().enumerate() {
@@ -619,7 +702,7 @@ pub(super) fn validate(
                 return Err(c.err(format!("grids[{i}].counts[{k}]"), "must be ≥ 1"));
             }
         }
-        if let Some(e) = sphere_count_error(&c, &f, i, limits) {
+        if let Some(e) = sphere_count_error(&c, &f, spheres.len(), i, limits) {
             return Err(e);
         }
     }
@@ -856,7 +939,7 @@ pub(super) fn validate(
         let rmin = radii[i].min(radii[j]);
         if delta > tol * rmin {
             return Err(c.err(
-                sphere_field(&f, i),
+                sphere_field(&f, &packed_lines, i),
                 format!(
                     "sphere {i} overlaps sphere {j} by {delta:.6e} m ({:.3e} of the smaller \
                      radius) at t = 0; allowed up to checks.initial_overlap_tolerance = {}",
@@ -871,7 +954,7 @@ pub(super) fn validate(
             let delta = s.radius - (s.position - pl.point).dot(&pl.normal);
             if delta > tol * s.radius {
                 return Err(c.err(
-                    sphere_field(&f, i),
+                    sphere_field(&f, &packed_lines, i),
                     format!(
                         "sphere {i} penetrates plane `{}` by {delta:.6e} m at t = 0; allowed up \
                          to checks.initial_overlap_tolerance = {} of its radius",
@@ -1495,10 +1578,11 @@ fn guard_thresholds(c: &Checker, k: &ChecksSpec) -> Result<crate::guards::Thresh
 fn sphere_count_error(
     c: &Checker,
     f: &SceneFile,
+    before: usize,
     i: usize,
     limits: &crate::resources::Limits,
 ) -> Option<SceneError> {
-    let total = f.grids[..=i].iter().try_fold(f.spheres.len(), |acc, g| {
+    let total = f.grids[..=i].iter().try_fold(before, |acc, g| {
         g.counts
             .iter()
             .try_fold(1usize, |n, k| n.checked_mul(*k))
@@ -1528,12 +1612,17 @@ fn listed<'a>(names: impl ExactSizeIterator<Item = &'a str>) -> String {
     out.join(", ")
 }
 
-/// The field path of sphere `i`: explicit spheres come first, then grid members.
-fn sphere_field(f: &SceneFile, i: usize) -> String {
+/// The field path of sphere `i`: explicit spheres come first, then the packing's (by their
+/// line in its file), then grid members.
+fn sphere_field(f: &SceneFile, packed_lines: &[usize], i: usize) -> String {
     if i < f.spheres.len() {
         return format!("spheres[{i}].position");
     }
     let mut k = i - f.spheres.len();
+    if let Some(line) = packed_lines.get(k) {
+        return format!("packing.file (line {line})");
+    }
+    k -= packed_lines.len();
     for (g, grid) in f.grids.iter().enumerate() {
         let n: usize = grid.counts.iter().product();
         if k < n {

@@ -712,6 +712,7 @@ fn what_liggghts_cannot_express_is_refused_with_the_reason() {
         radius_max: 0.45,
         seed: 1,
         velocity: [0.0; 3].into(),
+        jitter: 0.0,
     });
     let mut ball_ball = f.contacts[0].clone();
     ball_ball.between = ["ball".into(), "ball".into()];

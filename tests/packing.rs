@@ -482,3 +482,47 @@ material = "grain"
         assert!((radius[i][0] - r).abs() <= 5e-6 * r);
     }
 }
+
+/// A jittered grid: the same radii as the regular one (the jitter draws from its own stream),
+/// every centre moved by at most a = jitter·(spacing − 2·r_max)/(2√3) along each axis, no two
+/// spheres touching even at jitter = 1, and the same packing for the same seed.
+#[test]
+fn a_jittered_grid_keeps_its_radii_and_never_starts_in_contact() {
+    let grid = |jitter: f64| {
+        let body = GRID.replace("seed = 7", &format!("seed = 7\njitter = {jitter:?}"));
+        crossdem::scene::parse(&pile(0.01, &body), Path::new("jitter.toml"))
+    };
+    let regular = grid(0.0).unwrap();
+    let shaken = grid(1.0).unwrap();
+    let again = grid(1.0).unwrap();
+    let (spacing, rmax) = (0.021, 0.01);
+    let a = (spacing - 2.0 * rmax) / (2.0 * 3f64.sqrt());
+    let mut moved = 0;
+    for ((r, s), t) in regular
+        .spheres
+        .iter()
+        .zip(&shaken.spheres)
+        .zip(&again.spheres)
+    {
+        assert_eq!(r.radius, s.radius);
+        assert_eq!(s.position, t.position, "same seed, same packing");
+        let d = s.position - r.position;
+        assert!(d.iter().all(|c| c.abs() <= a), "{d:?} beyond {a}");
+        moved += usize::from(d.norm() > 0.1 * a);
+    }
+    assert!(moved >= 20, "{moved} of 28 spheres moved visibly");
+    let pos: Vec<_> = shaken.spheres.iter().map(|s| s.position).collect();
+    let rad: Vec<_> = shaken.spheres.iter().map(|s| s.radius).collect();
+    assert!(crossdem::dem::broad::overlapping_pairs(&pos, &rad).is_empty());
+    for (bad, why) in [(1.5, "must be in [0, 1]"), (-0.1, "must be in [0, 1]")] {
+        let e = grid(bad).unwrap_err().to_string();
+        assert!(e.contains("grids[0].jitter") && e.contains(why), "{e}");
+    }
+    let touching = GRID
+        .replace("spacing = 0.021", "spacing = 0.02")
+        .replace("seed = 7", "seed = 7\njitter = 0.5");
+    let e = crossdem::scene::parse(&pile(0.01, &touching), Path::new("t.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("no room to jitter"), "{e}");
+}

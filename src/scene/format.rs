@@ -455,6 +455,11 @@ pub struct GridSpec {
     pub seed: u64,
     #[serde(default = "zero3")]
     pub velocity: Vec3,
+    /// Displaces each centre by a seeded uniform offset in [−a, a]³, a = jitter·(spacing −
+    /// 2·radius_max)/(2√3): at 1 the largest that keeps every pair of neighbours apart, so a
+    /// jittered grid still starts without a contact. 0 (default) is the regular grid.
+    #[serde(default)]
+    pub jitter: f64,
 }
 
 /// A fixed infinite plane; spheres live on the side the normal points to.

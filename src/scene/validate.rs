@@ -646,7 +646,8 @@ pub(super) fn validate(
                     return Err(pc.err(
                         format!("{p}, density"),
                         format!(
-                            "{} kg/m³ is not the density {} kg/m³ of material {}: give the                              material no density to keep each atom's own",
+                            "{} kg/m³ is not the density {} kg/m³ of material {}: give the \
+                             material no density to keep each atom's own",
                             Num(rho),
                             Num(rho_m),
                             shown(&materials[material].name)
@@ -661,7 +662,8 @@ pub(super) fn validate(
                     return Err(c.err(
                         "packing.material",
                         format!(
-                            "material {} has no density and the packing format carries no                              mass: give the material a density",
+                            "material {} has no density and the packing format carries no \
+                             mass: give the material a density",
                             shown(&materials[material].name)
                         ),
                     ))
@@ -738,8 +740,28 @@ pub(super) fn validate(
                 ),
             ));
         }
+        if !(0.0..=1.0).contains(&g.jitter) {
+            return Err(c.err(
+                format!("{p}.jitter"),
+                format!(
+                    "must be in [0, 1] (a fraction of the offset that keeps neighbours apart), got {}",
+                    Num(g.jitter)
+                ),
+            ));
+        }
+        if g.jitter > 0.0 && g.spacing <= 2.0 * rmax {
+            return Err(c.err(
+                format!("{p}.jitter"),
+                format!(
+                    "a grid whose neighbours touch (spacing {} m ≤ 2·radius_max = {} m) has no \
+                     room to jitter: give a spacing above 2·radius_max, or jitter = 0",
+                    Num(g.spacing),
+                    Num(2.0 * rmax)
+                ),
+            ));
+        }
         // Member centres run from the origin to origin + (counts − 1)·spacing; both ends finite
-        // means every centre is.
+        // means every centre is (a jitter moves them by less than the spacing).
         for k in 0..3 {
             let far = g.origin[k] + (g.counts[k] - 1) as f64 * g.spacing;
             if !far.is_finite() {

@@ -471,7 +471,7 @@ pub fn run_core_with(
         let mut guards = crate::guards::Monitor::new(setup, "crossdem");
         guards.contacts(&w)?;
         let solid = specimen::solid_volume(setup);
-        let mut ctl = specimen::Controller::new(setup, &w);
+        let mut ctl = specimen::Controller::new(setup, &mut w);
         // The servo needs the wall stresses every step; the stage checks, the mean speed and
         // the Love–Weber sum only at output rows.
         let mut specimen_row = |w: &mut World, out: bool| {

@@ -165,3 +165,67 @@ fn the_scaled_biaxial_specimen_consolidates_peaks_softens_and_dilates() {
     assert!(m("e_min_minus_e_start") < 0.0 && m("e_min_minus_e_end") < 0.0);
     assert!(m("love_weber_dev_consolidated") < 1e-3);
 }
+
+/// A stage's friction (issue 18): consolidating with μ = 0 between the grains, then shearing
+/// with the rule's μ = 0.75 restored, the practitioner's way to a denser specimen. While μ = 0
+/// no tangential spring holds anything (its energy is exactly zero: the Coulomb cap is zero);
+/// once the next stage restores μ the springs load again; and the specimen starts shearing
+/// denser than one consolidated with friction (measured: e = 1.355 against 1.423).
+#[test]
+fn a_stage_without_friction_consolidates_denser_and_the_next_restores_it() {
+    let base = crossdem::cases::load("biaxial-small").unwrap();
+    let mut f = {
+        let c = crossdem::cases::find("biaxial-small").unwrap();
+        scene::parse_file(c.text, Path::new(c.file)).unwrap()
+    };
+    f.stages[0].contacts = vec![scene::format::StageContactSpec {
+        between: ["grain".into(), "grain".into()],
+        mu: 0.0,
+    }];
+    let frictionless = scene::validate(f.clone(), Path::new("mu0.toml")).unwrap();
+    let start_of_shearing = |s: &scene::Setup| {
+        let (t, _) = run_core(s, &RunOptions::default()).unwrap();
+        let stage = t.get("stage").unwrap().to_vec();
+        let k = stage.iter().position(|&x| x >= 1.0).unwrap();
+        (t, stage, k)
+    };
+    let (t, stage, k) = start_of_shearing(&frictionless);
+    let el_t = t.get("e_el_tangential").unwrap();
+    assert!(
+        el_t[..k].iter().all(|&e| e == 0.0),
+        "no tangential spring loads at μ = 0"
+    );
+    assert!(
+        el_t[k + 1..].iter().any(|&e| e > 0.0),
+        "the next stage restores μ"
+    );
+    assert!(stage[k..].iter().all(|&x| x >= 1.0));
+    let e0 = t.get("void_ratio").unwrap()[k];
+    let (tb, _, kb) = start_of_shearing(&base);
+    let eb = tb.get("void_ratio").unwrap()[kb];
+    eprintln!("void ratio at the start of shearing: μ = 0 consolidation {e0}, μ = 0.75 {eb}");
+    assert!(e0 < eb - 0.03, "{e0} vs {eb}");
+
+    // The engines do not run it yet, and say so.
+    for engine in [crossdem::run::Engine::Yade, crossdem::run::Engine::Liggghts] {
+        let e = crossdem::adapters::generate(&frictionless, engine)
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(e.contains("stages[].contacts"), "{e}");
+    }
+    // A bad override is a scene error naming its field.
+    for (mat, mu, field) in [
+        ("sand", 0.0, "stages[0].contacts[0].between[0]"),
+        ("grain", -1.0, "stages[0].contacts[0].mu"),
+        ("grain", f64::NAN, "stages[0].contacts[0].mu"),
+    ] {
+        let mut g = f.clone();
+        g.stages[0].contacts[0].between[0] = mat.into();
+        g.stages[0].contacts[0].mu = mu;
+        let e = scene::validate(g, Path::new("bad.toml"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(field), "{e}");
+    }
+}

@@ -162,7 +162,7 @@ pub struct Controller {
 }
 
 impl Controller {
-    pub fn new(setup: &Setup, w: &World) -> Option<Controller> {
+    pub fn new(setup: &Setup, w: &mut World) -> Option<Controller> {
         let sp = setup.specimen.as_ref()?;
         if setup.stages.is_empty() {
             return None;
@@ -187,7 +187,12 @@ impl Controller {
         (self.height0 - extents(w, sp)[2]) / self.height0
     }
 
-    fn begin(&mut self, setup: &Setup, w: &World) {
+    fn begin(&mut self, setup: &Setup, w: &mut World) {
+        if setup.staged_parameters() {
+            // Every stage sets all rules' coefficients, its own or the rules': a stage that
+            // changed none restores what an earlier one changed.
+            w.set_friction(&setup.stage_friction(self.stage));
+        }
         if let Some(st) = setup.stages.get(self.stage) {
             self.stage_start = w.time();
             if st.strain_origin {

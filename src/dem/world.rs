@@ -709,6 +709,36 @@ impl World {
         }
     }
 
+    /// Sets each rule's Coulomb coefficient (`mu[i]` for rule i; `None` for a rule without a
+    /// tangential slot), in the rules that mix new contacts and in every existing contact: a
+    /// stage's friction. The springs keep their elongation; the next evaluation caps them at
+    /// the new cone, as any step does.
+    pub fn set_friction(&mut self, mu: &[Option<f64>]) {
+        for (r, m) in self.rules.iter_mut().zip(mu) {
+            if let (Some(t), Some(m)) = (r.tangential.as_mut(), m) {
+                t.mu = *m;
+            }
+        }
+        let index = &self.rule_index;
+        let rule_of = |ma: usize, mb: usize| index[ma][mb];
+        for (wall, list) in [(false, &mut self.pairs), (true, &mut self.walls)] {
+            for c in list.iter_mut() {
+                let (ma, mb) = if wall {
+                    (
+                        self.material[c.b as usize],
+                        self.planes[c.a as usize].material,
+                    )
+                } else {
+                    (self.material[c.a as usize], self.material[c.b as usize])
+                };
+                let m = rule_of(ma, mb).and_then(|i| mu[i]);
+                if let (Some(t), Some(m)) = (c.params.tangential.as_mut(), m) {
+                    t.mu = m;
+                }
+            }
+        }
+    }
+
     fn rule(&self, ma: usize, mb: usize) -> &ContactRule {
         let i =
             self.rule_index[ma][mb].expect("validated: every touching material pair has a rule");

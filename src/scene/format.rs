@@ -143,7 +143,21 @@ pub struct StageSpec {
     /// earlier stage that set this).
     #[serde(default)]
     pub strain_origin: bool,
+    /// Per-rule contact parameters of this stage only (e.g. μ = 0 while consolidating, so the
+    /// specimen densifies); the other stages keep the rules' own.
+    #[serde(default)]
+    pub contacts: Vec<StageContactSpec>,
     pub until: UntilSpec,
+}
+
+/// A stage's override of one rule: the rule is named by its pair of materials.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StageContactSpec {
+    #[serde(deserialize_with = "exact")]
+    pub between: [String; 2],
+    /// The Coulomb coefficient of the rule's tangential slot during the stage.
+    pub mu: f64,
 }
 
 /// Exactly one of `stress` (Pa, servo-controlled) and `velocity` (m/s, prescribed; positive

@@ -184,10 +184,32 @@ pub struct Stage {
     /// Per plane: its control, or `None` (held still).
     pub controls: Vec<Option<WallControl>>,
     pub strain_origin: bool,
+    /// (rule index, μ): the stage's friction overrides, at most one per rule.
+    pub friction: Vec<(usize, f64)>,
     pub until: UntilSpec,
 }
 
 impl Setup {
+    /// Whether any stage changes a contact parameter (only then does a stage change touch
+    /// the contacts).
+    pub fn staged_parameters(&self) -> bool {
+        self.stages.iter().any(|s| !s.friction.is_empty())
+    }
+
+    /// The Coulomb coefficient of each rule during stage `k` (`None` for a rule without a
+    /// tangential slot).
+    pub fn stage_friction(&self, k: usize) -> Vec<Option<f64>> {
+        let over = self.stages.get(k).map_or(&[][..], |s| &s.friction[..]);
+        self.rules
+            .iter()
+            .enumerate()
+            .map(|(i, r)| {
+                let base = r.tangential.map(|t| t.mu)?;
+                Some(over.iter().find(|(j, _)| *j == i).map_or(base, |o| o.1))
+            })
+            .collect()
+    }
+
     pub fn rule(&self, ma: usize, mb: usize) -> Option<&ContactRule> {
         self.rule_index[ma][mb].map(|i| &self.rules[i])
     }
@@ -1484,10 +1506,41 @@ pub(super) fn validate(
                 ));
             }
         }
+        let mut friction: Vec<(usize, f64)> = Vec::new();
+        for (j, o) in st.contacts.iter().enumerate() {
+            let q = format!("{p}.contacts[{j}]");
+            let a = find_mat(format!("{q}.between[0]"), &o.between[0])?;
+            let b = find_mat(format!("{q}.between[1]"), &o.between[1])?;
+            let Some(r) = rule_index[a][b] else {
+                return Err(c.err(
+                    format!("{q}.between"),
+                    format!(
+                        "no contact rule between {} and {} to change",
+                        shown(&o.between[0]),
+                        shown(&o.between[1])
+                    ),
+                ));
+            };
+            if rules[r].tangential.is_none() {
+                return Err(c.err(
+                    format!("{q}.mu"),
+                    "the rule has no tangential slot, so no friction coefficient to change",
+                ));
+            }
+            let mu = c.non_negative(&format!("{q}.mu"), o.mu, "")?;
+            if friction.iter().any(|(k, _)| *k == r) {
+                return Err(c.err(
+                    format!("{q}.between"),
+                    "this rule is already changed by an earlier entry of this stage",
+                ));
+            }
+            friction.push((r, mu));
+        }
         stages.push(Stage {
             name: st.name.clone(),
             controls,
             strain_origin: st.strain_origin,
+            friction,
             until: *u,
         });
     }

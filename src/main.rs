@@ -375,18 +375,36 @@ fn main() -> ExitCode {
 fn run_cli(cli: Cli) -> Result<ExitCode, Error> {
     match cli.command {
         Command::Cases => {
-            for c in cases::CANONICAL {
-                let s = cases::load(c.name)?;
-                outln!("{:<14} {}", c.name, s.description);
-            }
-            for c in cases::BENCHMARKS {
-                let s = cases::load(c.name)?;
-                outln!(
-                    "{:<14} {} (crossdem bench {})",
-                    c.name,
-                    s.description,
-                    c.name
-                );
+            // Which engines can run each case: the core always; the exact solution where it
+            // covers the scene; YADE and LIGGGHTS where their generator does not refuse it.
+            let rows: Vec<(&str, String, String)> = cases::CANONICAL
+                .iter()
+                .map(|c| (c, false))
+                .chain(cases::BENCHMARKS.iter().map(|c| (c, true)))
+                .map(|(c, bench)| {
+                    let s = cases::load(c.name)?;
+                    let mut engines = vec!["crossdem"];
+                    if run::drop_params(&s).is_ok() {
+                        engines.push("analytic");
+                    }
+                    for e in [Engine::Yade, Engine::Liggghts] {
+                        if crossdem::adapters::generate(&s, e).is_ok() {
+                            engines.push(e.name());
+                        }
+                    }
+                    let what = if bench {
+                        format!("{} (crossdem bench {})", s.description, c.name)
+                    } else {
+                        s.description.clone()
+                    };
+                    Ok((c.name, engines.join(" "), what))
+                })
+                .collect::<crossdem::error::Result<_>>()?;
+            let wn = rows.iter().map(|r| r.0.len()).max().unwrap_or(4).max(4);
+            let we = rows.iter().map(|r| r.1.len()).max().unwrap_or(7).max(7);
+            outln!("{:<wn$}  {:<we$}  description", "case", "engines");
+            for (name, engines, what) in &rows {
+                outln!("{name:<wn$}  {engines:<we$}  {what}");
             }
             Ok(ExitCode::SUCCESS)
         }

@@ -22,10 +22,30 @@ fn text(o: &Output) -> String {
 fn cases_lists_the_canonical_cases() {
     let o = crossdem(&["cases"]);
     assert!(o.status.success());
-    let t = text(&o);
+    let t = String::from_utf8_lossy(&o.stdout).to_string();
     for c in ["stack9", "drop-elastic", "drop-damped"] {
         assert!(t.contains(c), "{t}");
     }
+    // One column per field, aligned whatever the longest name, and which engines run each
+    // case: the exact solution only where it covers the scene, YADE where its generator does
+    // not refuse the scene (it has no law for rolling resistance with a dashpot).
+    let lines: Vec<&str> = t.lines().collect();
+    let at = |l: &str, w: &str| l.find(w).unwrap();
+    let (engines, description) = (at(lines[0], "engines"), at(lines[0], "description"));
+    let row = |name: &str| {
+        *lines
+            .iter()
+            .find(|l| l.split_whitespace().next() == Some(name))
+            .unwrap_or_else(|| panic!("{name} in {t}"))
+    };
+    for l in &lines[1..] {
+        assert_eq!(l.char_indices().nth(engines).map(|c| c.1), Some('c'), "{l}");
+        let b = l.as_bytes();
+        assert!(b[description - 1] == b' ' && b[description] != b' ', "{l}");
+    }
+    assert!(row("drop-damped").contains("crossdem analytic yade liggghts"));
+    assert!(row("oblique-stick").contains("crossdem yade liggghts"));
+    assert!(row("biaxial-small-rolling-seed3").contains("crossdem liggghts  "));
 }
 
 #[test]

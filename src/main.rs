@@ -220,9 +220,9 @@ enum Command {
         /// Bound on |Δ| relative to the largest |value| of B's column.
         #[arg(long)]
         rel: Option<f64>,
-        /// Only rows with T0 ≤ t ≤ T1.
-        #[arg(long, value_delimiter = ',', num_args = 2)]
-        window: Vec<f64>,
+        /// Only rows with T0 ≤ t ≤ T1, given as T0,T1 in s.
+        #[arg(long, value_name = "T0,T1")]
+        window: Option<String>,
     },
     /// Rewrite the committed yade_scripts/ and liggghts_inputs/ from the generators.
     Regenerate,
@@ -635,7 +635,13 @@ fn run_cli(cli: Cli) -> Result<ExitCode, Error> {
             use crossdem::compare::{align, column_diff, first_exceeding, Bound};
             let abs = bound_arg("--abs", abs)?;
             let rel = bound_arg("--rel", rel)?;
-            if let [lo, hi] = window.as_slice() {
+            // The same T0,T1 that `diff --window` takes (clap's two-value form rejected the
+            // comma the docs show).
+            let window = window
+                .as_deref()
+                .map(crossdem::diff::parse_window)
+                .transpose()?;
+            if let Some((lo, hi)) = window {
                 if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
                     return Err(Error::Usage(format!(
                         "--window: must be T0,T1 with T0 ≤ T1, finite, in s; got {lo},{hi}"
@@ -653,10 +659,6 @@ fn run_cli(cli: Cli) -> Result<ExitCode, Error> {
                     b.display()
                 )));
             }
-            let window = match window.as_slice() {
-                [lo, hi] => Some((*lo, *hi)),
-                _ => None,
-            };
             let names: Vec<String> = if columns.is_empty() {
                 ta.names()
                     .into_iter()

@@ -319,6 +319,21 @@ fn compare_reports_per_column_and_exits_1_over_tolerance() {
         .and_then(|v| v.parse().ok())
         .unwrap_or_else(|| panic!("{t}"));
     assert!((0.2257..0.27).contains(&first), "{t}");
+    // Over the free fall alone, as docs/commands.md writes the window, it holds to 1e-9 m.
+    let o = crossdem(&[
+        "compare",
+        c,
+        e,
+        "--columns",
+        "ball.z",
+        "--abs",
+        "1e-9",
+        "--window",
+        "0,0.2",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let o = crossdem(&["compare", c, e, "--window", "0.2,0"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     let o = crossdem(&["compare", c, "/nonexistent.csv"]);
     assert_eq!(o.status.code(), Some(2));
 }

@@ -599,11 +599,7 @@ pub fn drop_params(setup: &Setup) -> Result<DropParams> {
     let rule = setup
         .rule(s.material, p.material)
         .ok_or_else(|| unsupported("no sphere–plane rule"))?;
-    let cn = match rule.damping {
-        Damping::None => 0.0,
-        Damping::Ratio { zeta } => 2.0 * zeta * (s.mass * rule.kn).sqrt(),
-        Damping::Absolute { cn } => cn,
-    };
+    let cn = rule.damping.cn(s.mass, rule.kn).unwrap_or(0.0);
     Ok(DropParams {
         mass: s.mass,
         radius: s.radius,

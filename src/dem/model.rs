@@ -12,6 +12,20 @@ pub enum Damping {
     Absolute { cn: f64 },
 }
 
+impl Damping {
+    /// The absolute normal damping coefficient of a pair of reduced mass `m_eff` under
+    /// stiffness `kn`, c_n = 2ζ√(m*·k_n) for a ratio: the one place it is written (the core's
+    /// contacts, the servo's response, the exact drop and the YADE mapping all take it from
+    /// here, so they cannot drift apart). `None` without a dashpot.
+    pub fn cn(&self, m_eff: f64, kn: f64) -> Option<f64> {
+        match *self {
+            Damping::None => None,
+            Damping::Ratio { zeta } => Some(2.0 * zeta * (m_eff * kn).sqrt()),
+            Damping::Absolute { cn } => Some(cn),
+        }
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Tangential {
     pub ks: f64,
@@ -57,11 +71,7 @@ pub struct RollingParams {
 impl ContactRule {
     /// Mixes the rule for a pair of reduced mass `m_eff` and rolling radius `r_eff`.
     pub fn mix(&self, m_eff: f64, r_eff: f64) -> PairParams {
-        let cn = match self.damping {
-            Damping::None => None,
-            Damping::Ratio { zeta } => Some(2.0 * zeta * (m_eff * self.kn).sqrt()),
-            Damping::Absolute { cn } => Some(cn),
-        };
+        let cn = self.damping.cn(m_eff, self.kn);
         let rolling = self.rolling.map(|r| RollingParams {
             kr: r.kr.unwrap_or_else(|| {
                 // Validation guarantees a tangential slot when k_r is derived from k_s.

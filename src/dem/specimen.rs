@@ -9,7 +9,6 @@
 //! stage between two `run` chunks), so the three engines switch stages on the same step.
 
 use super::World;
-use crate::dem::model::Damping;
 use crate::scene::{Setup, Specimen, WallControl};
 
 /// Normal stress on each wall, compression positive: its contact force over its current area
@@ -108,11 +107,7 @@ pub fn plane_responses(setup: &Setup) -> Vec<f64> {
                 .iter()
                 .filter_map(|s| {
                     let r = setup.rule(s.material, p.material)?;
-                    let cn = match r.damping {
-                        Damping::None => 0.0,
-                        Damping::Ratio { zeta } => 2.0 * zeta * (s.mass * r.kn).sqrt(),
-                        Damping::Absolute { cn } => cn,
-                    };
+                    let cn = r.damping.cn(s.mass, r.kn).unwrap_or(0.0);
                     Some(r.kn * setup.dt + cn)
                 })
                 .fold(0.0, f64::max)

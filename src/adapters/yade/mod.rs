@@ -611,11 +611,7 @@ pub fn generate(setup: &Setup) -> Result<Generated> {
         series_values(nm, &list(&|r, _| r.kn), "k_n", &names).map_err(|e| unsupported(setup, e))?;
     let cn = series_values(
         nm,
-        &list(&|r, m| match r.damping {
-            Damping::None => 0.0,
-            Damping::Ratio { zeta } => 2.0 * zeta * (m.unwrap_or(0.0) * r.kn).sqrt(),
-            Damping::Absolute { cn } => cn,
-        }),
+        &list(&|r, m| r.damping.cn(m.unwrap_or(0.0), r.kn).unwrap_or(0.0)),
         "c_n",
         &names,
     )
@@ -909,7 +905,7 @@ pub fn generate(setup: &Setup) -> Result<Generated> {
             Damping::None => "no dashpot".to_string(),
             Damping::Ratio { zeta } => format!(
                 "c_n = 2ζ√(m*k_n) = {} N·s/m (ζ = {zeta}, m* = {} kg)",
-                num(2.0 * zeta * (m.unwrap_or(0.0) * rule.kn).sqrt()),
+                num(rule.damping.cn(m.unwrap_or(0.0), rule.kn).unwrap_or(0.0)),
                 num(m.unwrap_or(0.0))
             ),
             Damping::Absolute { cn } => format!("c_n = {} N·s/m", num(cn)),

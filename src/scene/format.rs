@@ -674,6 +674,9 @@ mod tests {
                 );
             }
         }
-        assert_eq!(fields, 6, "between, counts, window and specimen x, y, z");
+        assert_eq!(
+            fields, 7,
+            "contacts' and stages' between, counts, window and specimen x, y, z"
+        );
     }
 }

@@ -368,6 +368,30 @@ fn progress_bar(steps: u64, show: bool, label: &str) -> indicatif::ProgressBar {
     }
 }
 
+/// Points the bar at stage `k`: its name, its number, and at most its max_time in steps.
+fn show_stage(pb: &indicatif::ProgressBar, setup: &Setup, k: usize) {
+    let Some(st) = setup.stages.get(k) else {
+        return;
+    };
+    pb.set_length((st.until.max_time / setup.dt).ceil() as u64);
+    pb.reset_elapsed();
+    pb.set_position(0);
+    pb.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{prefix} [{bar:40}] {pos}/{len} steps at most ({elapsed} in this stage)",
+        )
+        .expect("static template")
+        .progress_chars("=> "),
+    );
+    pb.set_prefix(format!(
+        "{} stage {}/{} {}",
+        setup.name,
+        k + 1,
+        setup.stages.len(),
+        st.name
+    ));
+}
+
 /// The scene under the core conventions that reproduce `engine` (see
 /// [`crate::adapters::conventions_of`]), and the name its core run goes by, `crossdem@ENGINE`;
 /// `None` for an engine without conventions (the core itself, the exact solution).
@@ -502,6 +526,12 @@ pub fn run_core_with(
         if let Some(v) = vtk.as_mut() {
             vtk_frame(v, &w, &materials)?;
         }
+        // A staged run's bar counts the current stage toward its max_time (a stage usually
+        // ends sooner, on its conditions), not toward the run's cap, which it never reaches.
+        let (mut shown_stage, mut stage_from) = (0, 0);
+        if staged {
+            show_stage(&pb, setup, 0);
+        }
         let every = setup.output_every as u64;
         let mut n = 0;
         let mut done = false;
@@ -542,8 +572,13 @@ pub fn run_core_with(
                 let e = w.energy();
                 guards.energy(&w, &e)?;
             }
+            if let Some(k) = s.as_ref().map(|s| s.2).filter(|&k| k != shown_stage) {
+                stage_from = n;
+                shown_stage = k;
+                show_stage(&pb, setup, k);
+            }
             if n % 1024 == 0 {
-                pb.set_position(n);
+                pb.set_position(n - stage_from);
             }
         }
         pb.finish_and_clear();

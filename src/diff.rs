@@ -7,9 +7,10 @@
 //! window on either side) is where the sides part; every column's own first such row orders
 //! the chain (a spin that parts before the velocity it drives, before the position).
 //!
-//! Then the core runs under each side's conventions (the scene's for `crossdem`, the engine's
-//! for `E` and `crossdem@E`), and once per option on which those differ, from side A's set with
-//! that one option switched to side B's value. The option whose switch alone makes the core
+//! Then the core runs under each side's set (the scene's conventions for `crossdem`, the
+//! engine's for `E` and `crossdem@E`; the scene's clamp, or none for `SIDE:unclamped`), and once
+//! per option on which those differ, from side A's set with that one option switched to side
+//! B's value. The option whose switch alone makes the core
 //! leave A where A and B part is the one that explains it; the core under B's set shows how far
 //! it reproduces B. Where the core under a side's own set does not follow that side, no option
 //! explains the difference: that is a new finding, and it is said so.
@@ -40,15 +41,35 @@ use std::time::Duration;
 /// Per-step output of every sphere is what diff compares: it is for reduced scenes.
 pub const MAX_SPHERES: usize = 64;
 
-/// One side of a diff.
+/// Who runs one side of a diff.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Side {
+pub enum Who {
     /// The core under the scene's own conventions.
     Core,
     /// The core under an engine's conventions, `crossdem@ENGINE`.
     CoreAs(Engine),
     /// YADE or LIGGGHTS, run live.
     External(Engine),
+}
+
+/// One side of a diff: who runs it, and whether the clamp is switched off (`SIDE:unclamped`).
+///
+/// The no-tension clamp is a per-rule scene setting (`no_tension`), not a convention, so a
+/// side cannot take it from an engine's convention set; `:unclamped` runs that side with every
+/// rule's clamp off (the deck with `limitForce off`, the core with `no_tension = false`), so
+/// that a generated deck without the clamp can be held against the core with it, and diff can
+/// name the clamp as the cause.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Side {
+    pub who: Who,
+    pub unclamped: bool,
+}
+
+impl Side {
+    pub const CORE: Side = Side {
+        who: Who::Core,
+        unclamped: false,
+    };
 }
 
 impl FromStr for Side {
@@ -59,31 +80,86 @@ impl FromStr for Side {
             "liggghts" => Some(Engine::Liggghts),
             _ => None,
         };
-        let side = match s {
-            "crossdem" => Some(Side::Core),
-            _ => match s.strip_prefix("crossdem@") {
-                Some(e) => engine(e).map(Side::CoreAs),
-                None => engine(s).map(Side::External),
+        let (base, unclamped) = match s.split_once(':') {
+            Some((base, "unclamped")) => (base, Some(true)),
+            Some(_) => (s, None),
+            None => (s, Some(false)),
+        };
+        let who = match base {
+            "crossdem" => Some(Who::Core),
+            _ => match base.strip_prefix("crossdem@") {
+                Some(e) => engine(e).map(Who::CoreAs),
+                None => engine(base).map(Who::External),
             },
         };
-        side.ok_or_else(|| {
-            Error::Usage(format!(
+        match (who, unclamped) {
+            (Some(who), Some(unclamped)) => Ok(Side { who, unclamped }),
+            _ => Err(Error::Usage(format!(
                 "diff: unknown side `{}`; choose from crossdem, crossdem@yade, \
-                 crossdem@liggghts, yade, liggghts",
+                 crossdem@liggghts, yade, liggghts, each optionally with `:unclamped` (every \
+                 rule's no-tension clamp off)",
                 s.escape_debug()
-            ))
-        })
+            ))),
+        }
     }
 }
 
 impl std::fmt::Display for Side {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Side::Core => write!(f, "crossdem"),
-            Side::CoreAs(e) => write!(f, "crossdem@{}", e.name()),
-            Side::External(e) => write!(f, "{}", e.name()),
+        match self.who {
+            Who::Core => write!(f, "crossdem")?,
+            Who::CoreAs(e) => write!(f, "crossdem@{}", e.name())?,
+            Who::External(e) => write!(f, "{}", e.name())?,
+        }
+        if self.unclamped {
+            write!(f, ":unclamped")?;
+        }
+        Ok(())
+    }
+}
+
+/// What the core is set to follow a side with: the convention options, and the clamp.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Set {
+    pub conventions: Conventions,
+    /// Every rule's `no_tension`, or `None` where the scene's rules differ in it (and the side
+    /// leaves them as they are).
+    pub no_tension: Option<bool>,
+}
+
+impl Set {
+    /// The scene with this set applied.
+    pub fn apply(&self, setup: &Setup) -> Setup {
+        let mut s = setup.clone();
+        s.conventions = self.conventions;
+        if let Some(v) = self.no_tension {
+            for r in &mut s.rules {
+                r.no_tension = v;
+            }
+        }
+        s
+    }
+}
+
+/// The scene's clamp when every rule agrees on it.
+fn scene_clamp(setup: &Setup) -> Option<bool> {
+    let first = setup.rules.first().is_none_or(|r| r.no_tension);
+    setup
+        .rules
+        .iter()
+        .all(|r| r.no_tension == first)
+        .then_some(first)
+}
+
+/// The scene as a side runs it: with every rule's clamp off for `:unclamped`.
+fn as_side(setup: &Setup, side: Side) -> Setup {
+    let mut s = setup.clone();
+    if side.unclamped {
+        for r in &mut s.rules {
+            r.no_tension = false;
         }
     }
+    s
 }
 
 /// What `diff` is asked.
@@ -165,13 +241,21 @@ fn sphere_name(setup: &Setup, i: usize) -> String {
         .unwrap_or_else(|| format!("sphere{i}"))
 }
 
-/// The conventions under which the core follows a side.
-pub fn follower(setup: &Setup, side: Side) -> Conventions {
-    match side {
-        Side::Core => setup.conventions,
-        Side::CoreAs(e) | Side::External(e) => {
+/// The set under which the core follows a side: the engine's conventions, the side's clamp.
+pub fn follower(setup: &Setup, side: Side) -> Set {
+    let conventions = match side.who {
+        Who::Core => setup.conventions,
+        Who::CoreAs(e) | Who::External(e) => {
             adapters::conventions_of(e, setup.conventions).unwrap_or(setup.conventions)
         }
+    };
+    Set {
+        conventions,
+        no_tension: if side.unclamped {
+            Some(false)
+        } else {
+            scene_clamp(setup)
+        },
     }
 }
 
@@ -184,25 +268,23 @@ fn quiet_core() -> RunOptions {
 
 /// Runs one side on the prepared scene.
 fn obtain(setup: &Setup, side: Side, timeout: Duration) -> Result<Trace> {
-    match side {
-        Side::Core => Ok(run_core(setup, &quiet_core())?.0),
-        Side::CoreAs(_) => core_under(setup, follower(setup, side)),
-        Side::External(e) => {
+    match side.who {
+        Who::Core | Who::CoreAs(_) => core_under(setup, follower(setup, side)),
+        Who::External(e) => {
             let mut opts = AdapterOptions::from_env();
             opts.timeout = Some(timeout);
+            let s = as_side(setup, side);
             let run = match e {
-                Engine::Yade => adapters::yade::run(setup, &opts)?,
-                _ => adapters::liggghts::run(setup, &opts)?,
+                Engine::Yade => adapters::yade::run(&s, &opts)?,
+                _ => adapters::liggghts::run(&s, &opts)?,
             };
             Ok(run.trace)
         }
     }
 }
 
-fn core_under(setup: &Setup, c: Conventions) -> Result<Trace> {
-    let mut s = setup.clone();
-    s.conventions = c;
-    Ok(run_core(&s, &quiet_core())?.0)
+fn core_under(setup: &Setup, c: Set) -> Result<Trace> {
+    Ok(run_core(&c.apply(setup), &quiet_core())?.0)
 }
 
 /// The rows of the window, by the time column.
@@ -342,37 +424,78 @@ fn max_rel(a: &Trace, b: &Trace, upto: usize) -> f64 {
 }
 
 /// `switch(a, b)`: set `a` with one option taken from set `b`.
-type Switch = fn(&Conventions, &Conventions) -> Conventions;
+type Switch = fn(&Set, &Set) -> Set;
 
-/// Each convention option: its name, and how to switch it alone.
-fn options() -> [(&'static str, Switch); 5] {
+/// Each option: its name, and how to switch it alone. The five conventions, then the clamp.
+fn options() -> [(&'static str, Switch); 6] {
+    fn conv(a: &Set, c: Conventions) -> Set {
+        Set {
+            conventions: c,
+            ..*a
+        }
+    }
     [
-        ("tangential_history", |a, b| Conventions {
-            tangential_history: b.tangential_history,
-            ..*a
+        ("tangential_history", |a, b| {
+            conv(
+                a,
+                Conventions {
+                    tangential_history: b.conventions.tangential_history,
+                    ..a.conventions
+                },
+            )
         }),
-        ("wall_torque_arm", |a, b| Conventions {
-            wall_torque_arm: b.wall_torque_arm,
-            ..*a
+        ("wall_torque_arm", |a, b| {
+            conv(
+                a,
+                Conventions {
+                    wall_torque_arm: b.conventions.wall_torque_arm,
+                    ..a.conventions
+                },
+            )
         }),
-        ("history_at_step0", |a, b| Conventions {
-            history_at_step0: b.history_at_step0,
-            ..*a
+        ("history_at_step0", |a, b| {
+            conv(
+                a,
+                Conventions {
+                    history_at_step0: b.conventions.history_at_step0,
+                    ..a.conventions
+                },
+            )
         }),
-        ("rolling_history", |a, b| Conventions {
-            rolling_history: b.rolling_history,
-            ..*a
+        ("rolling_history", |a, b| {
+            conv(
+                a,
+                Conventions {
+                    rolling_history: b.conventions.rolling_history,
+                    ..a.conventions
+                },
+            )
         }),
-        ("wall_rolling_spin", |a, b| Conventions {
-            wall_rolling_spin: b.wall_rolling_spin,
+        ("wall_rolling_spin", |a, b| {
+            conv(
+                a,
+                Conventions {
+                    wall_rolling_spin: b.conventions.wall_rolling_spin,
+                    ..a.conventions
+                },
+            )
+        }),
+        ("no_tension", |a, b| Set {
+            no_tension: b.no_tension,
             ..*a
         }),
     ]
 }
 
-/// An option's value as the scene file writes it.
-fn spelled(c: &Conventions, option: &str) -> String {
-    let v = serde_json::to_value(c).unwrap_or_default();
+/// An option's value as the scene file writes it (`no_tension` as the rules' own key).
+fn spelled(c: &Set, option: &str) -> String {
+    if option == "no_tension" {
+        return match c.no_tension {
+            Some(v) => v.to_string(),
+            None => "\"per rule\"".into(),
+        };
+    }
+    let v = serde_json::to_value(c.conventions).unwrap_or_default();
     v.get(option)
         .and_then(|x| x.as_str())
         .map(|s| format!("\"{s}\""))
@@ -576,7 +699,7 @@ fn explain(
     r: &mut String,
 ) -> Result<Option<&'static str>> {
     let (ca, cb) = (follower(prepared, a), follower(prepared, b));
-    let follows = |c: Conventions, side: &Trace| -> Result<(Option<Parting>, Trace)> {
+    let follows = |c: Set, side: &Trace| -> Result<(Option<Parting>, Trace)> {
         let t = core_under(prepared, c)?;
         Ok((first_parting(&t, side, opts.rel, opts.abs, opts.window)?, t))
     };
@@ -697,9 +820,8 @@ fn explain(
 type ContactSeries = BTreeMap<(String, String), Vec<(usize, ContactProbe)>>;
 
 /// Each contact's probes over the first `steps` steps of the core under `c`.
-fn contact_series(setup: &Setup, c: Conventions, steps: usize) -> Result<ContactSeries> {
-    let mut s = setup.clone();
-    s.conventions = c;
+fn contact_series(setup: &Setup, c: Set, steps: usize) -> Result<ContactSeries> {
+    let s = c.apply(setup);
     let mut w = World::new(&s)?;
     let mut out: BTreeMap<_, Vec<_>> = BTreeMap::new();
     for step in 0..=steps {
@@ -762,7 +884,7 @@ fn contact_chain(
     chain.into_iter().map(|(k, _, c, q)| (k, c, q)).collect()
 }
 
-fn describe(c: &Conventions) -> String {
+fn describe(c: &Set) -> String {
     options()
         .iter()
         .map(|(n, _)| format!("{n} = {}", spelled(c, n)))

@@ -258,9 +258,10 @@ enum Command {
     Diff {
         /// Case name or path to a .toml scene (at most 64 spheres, unstaged).
         case: String,
-        /// Side A: crossdem, crossdem@yade, crossdem@liggghts, yade, liggghts.
+        /// Side A: crossdem, crossdem@yade, crossdem@liggghts, yade, liggghts; `SIDE:unclamped`
+        /// runs it with every rule's no-tension clamp off.
         a: String,
-        /// Side B: crossdem, crossdem@yade, crossdem@liggghts, yade, liggghts.
+        /// Side B: as side A.
         b: String,
         /// Relative bound, of each quantity's largest |value| over the window.
         #[arg(long, default_value_t = 1e-12)]

@@ -108,6 +108,56 @@ fn core_and_liggghts_agree_on_the_damped_drop() {
     assert!(text.contains("agree:"), "{text}");
 }
 
+/// The clamp as a diff option: the LIGGGHTS deck with every rule's clamp off (`limitForce
+/// off`) against the core with it on, on the damped drop, where the dashpot pulls at the end of
+/// the first bounce (measured: they agree to round-off until step 2626, where the clamped core
+/// has f_n = 0 and the deck −45 N). Diff must part there, on the contact force, and name the
+/// clamp; switching `no_tension` alone makes the core follow the deck to round-off.
+#[test]
+fn unclamped_deck_against_the_clamped_core_names_the_clamp() {
+    if !common::have("liggghts", "diff drop-damped crossdem liggghts:unclamped") {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let (code, text) = diff(
+        &[
+            "drop-damped",
+            "crossdem",
+            "liggghts:unclamped",
+            "--rel",
+            "1e-9",
+            "--window",
+            "0,0.3",
+        ],
+        dir.path(),
+    );
+    assert_eq!(code, 1, "{text}");
+    assert!(text.contains("part at step 2626 "), "{text}");
+    assert!(text.contains("`ball.fz` first"), "{text}");
+    assert!(
+        text.contains("suggest: no_tension = false reproduces liggghts:unclamped to"),
+        "{text}"
+    );
+    assert!(text.contains("(the whole window)"), "{text}");
+    // The clamp acts on the normal force, which leads the contact chain at that step.
+    assert!(text.contains("(`ball`) normal force (step 2626)"), "{text}");
+    // The unclamped side runs only where the engine can: YADE's ViscEl law always clamps.
+    if common::have("yade", "diff drop-damped crossdem yade:unclamped") {
+        let (code, text) = diff(
+            &[
+                "drop-damped",
+                "crossdem",
+                "yade:unclamped",
+                "--window",
+                "0,0.3",
+            ],
+            dir.path(),
+        );
+        assert_eq!(code, 2, "{text}");
+        assert!(text.contains("always clamps"), "{text}");
+    }
+}
+
 /// Bad sides and oversized scenes are refused with exit 2, naming what is allowed.
 #[test]
 fn refusals_name_what_is_allowed() {
@@ -115,6 +165,10 @@ fn refusals_name_what_is_allowed() {
     let (code, text) = diff(&["drop-damped", "crossdem", "lammps"], dir.path());
     assert_eq!(code, 2, "{text}");
     assert!(text.contains("crossdem@yade"), "{text}");
+    assert!(text.contains(":unclamped"), "{text}");
+    let (code, text) = diff(&["drop-damped", "crossdem", "liggghts:clamped"], dir.path());
+    assert_eq!(code, 2, "{text}");
+    assert!(text.contains("unknown side"), "{text}");
     let (code, text) = diff(&["lattice", "crossdem", "crossdem@yade"], dir.path());
     assert_eq!(code, 2, "{text}");
     assert!(text.contains("at most 64"), "{text}");

@@ -207,11 +207,6 @@ pub fn prepare(setup: &Setup, window: Option<(f64, f64)>) -> Result<Setup> {
             MAX_SPHERES
         )));
     }
-    if !setup.stages.is_empty() {
-        return Err(refuse(
-            "a staged scene (servo-controlled walls); diff compares unstaged scenes".into(),
-        ));
-    }
     let mut s = setup.clone();
     if let Some((t0, t1)) = window {
         if !(t0.is_finite() && t1.is_finite() && 0.0 <= t0 && t0 < t1) {
@@ -590,7 +585,13 @@ pub fn diff(setup: &Setup, a: Side, b: Side, opts: &Options) -> Result<Outcome> 
     ));
     let plots = plots(&ta, &tb, &p, opts);
     let explained_by = explain(&prepared, a, b, (&ta, &tb), &p, opts, &mut r)?;
-    if opts.reduce {
+    if opts.reduce && !setup.stages.is_empty() {
+        let _ = writeln!(
+            r,
+            "reduced scene: not written for a staged scene (a scene file cannot start its walls \
+             where the servo has moved them, nor mid-stage)"
+        );
+    } else if opts.reduce {
         reduce(
             setup,
             &prepared,
@@ -763,6 +764,7 @@ fn explain(
     let explained = match leaves.first() {
         Some((name, at, c, t, toward_b)) if *at <= p.row + 1 => {
             let upto = toward_b.as_ref().map_or(t.len() - 1, |q| q.row);
+            let upto_b = fb.as_ref().map_or(core_b.len() - 1, |q| q.row);
             let _ = writeln!(
                 r,
                 "suggest: {name} = {} reproduces {b} to {:.1e} up to step {upto}{}",
@@ -770,8 +772,10 @@ fn explain(
                 max_rel(t, tb, upto),
                 if upto + 1 >= t.len() {
                     " (the whole window)".to_string()
+                } else if upto_b > upto {
+                    format!("; the rest of {b}'s conventions carries it to step {upto_b}")
                 } else {
-                    format!("; the rest of {b}'s conventions carries it further")
+                    format!("; {b}'s whole set goes no further (step {upto_b})")
                 }
             );
             // The same two core runs, contact by contact: which contact quantity led.
@@ -794,7 +798,6 @@ fn explain(
                     text.join(" → ")
                 );
             }
-            let upto_b = fb.as_ref().map_or(core_b.len() - 1, |q| q.row);
             let _ = writeln!(
                 r,
                 "suggest: {b}'s whole set ({}) reproduces {b} to {:.1e} up to step {upto_b}",
@@ -821,13 +824,25 @@ type ContactSeries = BTreeMap<(String, String), Vec<(usize, ContactProbe)>>;
 
 /// Each contact's probes over the first `steps` steps of the core under `c`.
 fn contact_series(setup: &Setup, c: Set, steps: usize) -> Result<ContactSeries> {
+    use crate::dem::specimen;
     let s = c.apply(setup);
     let mut w = World::new(&s)?;
+    // A staged scene's walls move by the servo and the stages, as in `run_core`: the controller
+    // reads the state of each step (every step is an output row of a prepared scene).
+    let solid = specimen::solid_volume(&s);
+    let mut ctl = specimen::Controller::new(&s, &w);
+    let mut drive = |w: &mut World| {
+        if let (Some(c), Some(sp)) = (ctl.as_mut(), s.specimen.as_ref()) {
+            let m = specimen::measure(w, sp, solid);
+            c.update(&s, w, Some(m.mean_speed));
+        }
+    };
     let mut out: BTreeMap<_, Vec<_>> = BTreeMap::new();
     for step in 0..=steps {
         if step > 0 {
             w.step()?;
         }
+        drive(&mut w);
         for p in w.probe() {
             out.entry((p.a.describe(setup), p.b.describe(setup)))
                 .or_default()

@@ -256,7 +256,7 @@ enum Command {
     /// option explains it; writes DIR/diff.txt and DIR/reduced.toml (the spheres one step
     /// before the parting, diffed again). Exit 0 when they agree, 1 when they part, 2 on error.
     Diff {
-        /// Case name or path to a .toml scene (at most 64 spheres, unstaged).
+        /// Case name or path to a .toml scene (at most 64 spheres).
         case: String,
         /// Side A: crossdem, crossdem@yade, crossdem@liggghts, yade, liggghts; `SIDE:unclamped`
         /// runs it with every rule's no-tension clamp off.

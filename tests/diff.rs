@@ -158,6 +158,75 @@ fn unclamped_deck_against_the_clamped_core_names_the_clamp() {
     }
 }
 
+fn staged_scene() -> String {
+    concat!(env!("CARGO_MANIFEST_DIR"), "/tests/scenes/staged.toml").to_string()
+}
+
+/// The 27-sphere staged specimen (servo-driven walls) through diff, every step over the first
+/// 0.04 s: the core under LIGGGHTS' conventions follows LIGGGHTS to round-off until step 295,
+/// where they part on two spheres at once with no convention option to explain it (the
+/// frictional event that moves with LIGGGHTS' neighbour skin): a new finding. YADE and LIGGGHTS
+/// part earlier, at step 111, on the tangential history.
+#[test]
+fn staged_specimen_parts_at_liggghts_step_295_unexplained() {
+    if !common::have("liggghts", "diff staged crossdem@liggghts liggghts") {
+        return;
+    }
+    let scene = staged_scene();
+    let dir = tempfile::tempdir().unwrap();
+    let (code, text) = diff(
+        &[
+            &scene,
+            "crossdem@liggghts",
+            "liggghts",
+            "--rel",
+            "1e-9",
+            "--window",
+            "0,0.04",
+        ],
+        dir.path(),
+    );
+    assert_eq!(code, 1, "{text}");
+    assert!(text.contains("part at step 295 "), "{text}");
+    assert!(text.contains("`sphere20.fx` first"), "{text}");
+    assert!(text.contains("a new finding"), "{text}");
+    assert!(!text.contains("suggest:"), "{text}");
+    assert!(
+        text.contains("reduced scene: not written for a staged scene"),
+        "{text}"
+    );
+    if !common::have("yade", "diff staged yade liggghts") {
+        return;
+    }
+    let (code, text) = diff(
+        &[
+            &scene, "yade", "liggghts", "--rel", "1e-9", "--window", "0,0.04",
+        ],
+        dir.path(),
+    );
+    assert_eq!(code, 1, "{text}");
+    assert!(text.contains("part at step 111 "), "{text}");
+    assert!(
+        text.contains("suggest: tangential_history = \"project\" reproduces liggghts to"),
+        "{text}"
+    );
+    assert!(text.contains("up to step 295"), "{text}");
+    // The core under YADE's set follows YADE over the whole window.
+    let (code, text) = diff(
+        &[
+            &scene,
+            "crossdem@yade",
+            "yade",
+            "--rel",
+            "1e-9",
+            "--window",
+            "0,0.04",
+        ],
+        dir.path(),
+    );
+    assert_eq!(code, 0, "{text}");
+}
+
 /// Bad sides and oversized scenes are refused with exit 2, naming what is allowed.
 #[test]
 fn refusals_name_what_is_allowed() {

@@ -40,13 +40,29 @@ pub const STAGED_OMITTED_WHY: &str = "a staged specimen's script and deck report
     elastic energies or the Love–Weber stress (no per-contact output), nor the dashpots' and \
     the walls' work, which LIGGGHTS-PUBLIC 3.8.0 does not integrate";
 
-/// The core columns of a staged specimen that YADE and LIGGGHTS write: time, plane forces, the
-/// specimen's measures but the Love–Weber stress, the kinetic energies.
+/// The columns of the scene's tracked fields (`sphere.x`, …), in the core's order.
+pub fn tracked_columns(setup: &Setup) -> Vec<String> {
+    setup
+        .track
+        .iter()
+        .flat_map(|t| {
+            t.fields
+                .iter()
+                .map(move |f| format!("{}.{}", t.name, f.name()))
+        })
+        .collect()
+}
+
+/// The core columns of a staged specimen that YADE and LIGGGHTS write: time, the tracked
+/// fields (none in a staged case's own file: `crossdem diff` tracks every sphere), plane
+/// forces, the specimen's measures but the Love–Weber stress, the kinetic energies.
 pub fn staged_columns(setup: &Setup) -> Vec<(String, String)> {
+    let tracked = tracked_columns(setup);
     crate::run::columns(setup)
         .into_iter()
         .filter(|(n, _)| {
             n == "t"
+                || tracked.contains(n)
                 || n.ends_with(".fn")
                 || matches!(
                     n.as_str(),

@@ -688,6 +688,25 @@ pub(super) fn on_off(b: bool) -> &'static str {
     }
 }
 
+/// A tracked field of sphere `body` as an equal-style formula.
+pub(super) fn tracked(setup: &Setup, body: usize, f: Field) -> String {
+    let id = body + 1;
+    // LIGGGHTS' per-atom force includes fix gravity's m·g; the column is the contact force
+    // alone.
+    let k = match f {
+        Field::Fx => 0,
+        Field::Fy => 1,
+        Field::Fz => 2,
+        _ => 3,
+    };
+    let minus_weight = if k < 3 && setup.gravity[k] != 0.0 {
+        format!("-mass[{id}]*({})", num(setup.gravity[k]))
+    } else {
+        String::new()
+    };
+    format!("{}[{id}]{minus_weight}", field_var(f))
+}
+
 fn field_var(f: Field) -> &'static str {
     match f {
         Field::X => "x",
@@ -1093,23 +1112,9 @@ pub fn render(setup: &Setup, plan: &Plan) -> Generated {
                 .iter()
                 .position(|c| c.0 == format!("{}.{}", t.name, f.name()))
                 .expect("tracked fields are columns");
-            let id = t.body + 1;
-            // LIGGGHTS' per-atom force includes fix gravity's m·g; the column is the contact
-            // force alone.
-            let k = match f {
-                Field::Fx => 0,
-                Field::Fy => 1,
-                Field::Fz => 2,
-                _ => 3,
-            };
-            let minus_weight = if k < 3 && setup.gravity[k] != 0.0 {
-                format!("-mass[{id}]*({})", num(setup.gravity[k]))
-            } else {
-                String::new()
-            };
             line!(
-                "variable        t{col} equal {}[{id}]{minus_weight}   # {}",
-                field_var(*f),
+                "variable        t{col} equal {}   # {}",
+                tracked(setup, t.body, *f),
                 liggghts_comment(&plan.columns[col].0)
             );
         }

@@ -289,8 +289,23 @@ pub fn render(setup: &Setup, plan: &Plan, model: &str, out: &mut String) {
     // they looked up at the first set-up (the `run … pre no` chunks do not look again).
     let stages: Vec<String> = (0..=setup.stages.len()).map(|k| k.to_string()).collect();
     line!("variable        stage index {}", stages.join(" "));
+    // Tracked fields (only `crossdem diff` tracks spheres of a staged scene): column → formula.
+    let tracked: Vec<(String, String)> = setup
+        .track
+        .iter()
+        .flat_map(|t| {
+            t.fields.iter().map(move |f| {
+                (
+                    format!("{}.{}", t.name, f.name()),
+                    super::deck::tracked(setup, t.body, *f),
+                )
+            })
+        })
+        .collect();
     for (c, (name, _)) in plan.columns.iter().enumerate() {
-        let f = if let Some(p) = setup
+        let f = if let Some((_, f)) = tracked.iter().find(|t| t.0 == *name) {
+            f.clone()
+        } else if let Some(p) = setup
             .planes
             .iter()
             .position(|p| *name == format!("{}.fn", p.name))

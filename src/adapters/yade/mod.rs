@@ -25,6 +25,40 @@ pub const ENGINE: &str = "yade";
 const PRELUDE: &str = include_str!("prelude.py");
 const BODY: &str = include_str!("body.py");
 const BODY_STAGED: &str = include_str!("body_staged.py");
+/// Where `body_staged.py`'s definitions end and its run begins.
+const STAGED_RUN: &str = "\nbegin()\nO.run(";
+/// A staged script's tracked fields (what `crossdem diff` asks), put between the body's
+/// definitions and its run: each row gets them after the time, where the core's trace has them.
+/// The state is the one `measures()` reads: x_n, the synchronous v_n and ω_n, the contact force.
+const STAGED_TRACK: &str = r#"
+# ---- tracked spheres (crossdem diff): position, synchronous velocity and spin, contact force
+# after the time in each row, in the core's column order ----
+specimen_row = row
+
+
+def row(mean_speed, coordination, ek, er):
+    specimen_row(mean_speed, coordination, ek, er)
+    half = DT / 2
+    cells = []
+    for index, fields in TRACK:
+        bid = spheres[index]
+        s = O.bodies[bid].state
+        f = O.forces.f(bid, sync=True)
+        v = s.vel + (f / s.mass + GRAVITY) * half
+        w = s.angVel + O.forces.t(bid, sync=True) / s.inertia[0] * half
+        for name in fields:
+            k = 'xyz'.index(name[-1])
+            if len(name) == 1:
+                cells.append(s.pos[k])
+            elif name[0] == 'v':
+                cells.append(v[k])
+            elif name[0] == 'w':
+                cells.append(w[k])
+            else:
+                cells.append(f[k])
+    rows[-1][1:1] = cells
+
+"#;
 
 /// YADE's floating-point builds, all shipped by Debian's libyade.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, clap::ValueEnum)]
@@ -1061,7 +1095,19 @@ pub fn generate(setup: &Setup) -> Result<Generated> {
     if staged {
         s.push_str(&staged_constants(setup));
         line(&mut s, "");
-        s.push_str(BODY_STAGED);
+        if setup.track.is_empty() {
+            s.push_str(BODY_STAGED);
+        } else {
+            // Only `crossdem diff` tracks spheres of a staged scene: the rows get their fields
+            // before the run starts, and a scene that tracks nothing keeps the script as it was.
+            let (defs, run) = BODY_STAGED
+                .split_once(STAGED_RUN)
+                .expect("body_staged.py starts its run with begin()");
+            s.push_str(defs);
+            s.push_str(STAGED_TRACK);
+            s.push_str(STAGED_RUN);
+            s.push_str(run);
+        }
     } else {
         s.push_str(BODY);
     }
@@ -1264,10 +1310,11 @@ fn staged_constants(setup: &Setup) -> String {
         );
     }
     let _ = writeln!(s, "]");
+    let tracked = super::tracked_columns(setup);
     let names: Vec<String> = super::staged_columns(setup)
         .iter()
         .map(|c| c.0.clone())
-        .filter(|n| n != "t" && !n.ends_with(".fn"))
+        .filter(|n| n != "t" && !n.ends_with(".fn") && !tracked.contains(n))
         .map(|n| python_str(&n))
         .collect();
     let _ = writeln!(s, "SPECIMEN_COLUMNS = [{}]", names.join(", "));

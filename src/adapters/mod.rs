@@ -154,6 +154,10 @@ pub struct AdapterOptions {
     pub yade_modules: Option<PathBuf>,
     /// LIGGGHTS: use this binary instead of `liggghts` on PATH (`CROSSDEM_LIGGGHTS`).
     pub liggghts_binary: Option<PathBuf>,
+    /// Write and read back every contact's state every step (`crossdem diff`): the generated
+    /// files get the per-contact output only when this is asked, so a normal run's script or
+    /// deck is the same file it always was.
+    pub contacts: bool,
 }
 
 impl AdapterOptions {
@@ -217,7 +221,40 @@ pub struct ExternalRun {
     pub workdir: Option<PathBuf>,
     /// What the run-time guards found on the trace ([`crate::guards::check_trace`]).
     pub guards: crate::guards::GuardReport,
+    /// Every contact's state at every step, when [`AdapterOptions::contacts`] asked for it.
+    pub contacts: Option<ContactLog>,
 }
+
+/// Which bodies a contact joins, by identity (never by the order an engine lists it in): two
+/// spheres, the lower index first, or a sphere and a plane.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum ContactKey {
+    Pair(usize, usize),
+    Wall { sphere: usize, plane: usize },
+}
+
+/// One contact's state at one step as an engine writes it, turned to one convention: the
+/// forces are those on the contact's second body (the higher-index sphere of a pair, the
+/// sphere of a wall contact).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactState {
+    /// Overlap δ, m.
+    pub delta: f64,
+    /// The normal force vector on the second body, N.
+    pub normal: [f64; 3],
+    /// The tangential force vector on the second body, N.
+    pub tangential: [f64; 3],
+    /// The tangential spring elongation, m, on the core's convention, where the engine writes
+    /// it.
+    pub spring: Option<[f64; 3]>,
+    /// Whether the forces are the ones the step applied (YADE's interactions) or an evaluation
+    /// of the contact after the step (LIGGGHTS' `pair/gran/local`, `wall/gran/local`).
+    pub applied: bool,
+}
+
+/// Each step's contacts, each once.
+pub type ContactLog =
+    std::collections::BTreeMap<u64, std::collections::BTreeMap<ContactKey, ContactState>>;
 
 /// A run of a hand-written plain script or deck (`benches/plain/`, timed by `crossdem bench`
 /// against the generated files of the same scene): its whole-process wall time and the line

@@ -19,6 +19,11 @@ pub const DECK: &str = "deck.in";
 pub const PACKING: &str = "packing.data";
 pub const THERMO: &str = "thermo.txt";
 pub const PAIRS: &str = "pairs.txt";
+/// `crossdem diff` only: every sphere–sphere contact every step (`compute pair/gran/local`),
+/// every mesh-wall contact (`compute wall/gran/local`, staged decks), and per primitive wall
+/// every sphere's overlap and stored wall force (`wall_<id>.txt`).
+pub const CONTACTS: &str = "contacts.txt";
+pub const WALL_CONTACTS: &str = "wall_contacts.txt";
 pub const LOG: &str = "log.lammps";
 
 /// Most atom types a deck may use. Every property is a types × types matrix, and a damping
@@ -55,7 +60,7 @@ pub struct Wall {
 impl Wall {
     /// δ = r − (x − p)·n as a LIGGGHTS atom-style expression, written exactly as the core
     /// evaluates it for an axis-aligned normal: (x − p)·n = ±(x − p).
-    fn overlap(&self) -> String {
+    pub(super) fn overlap(&self) -> String {
         let c = ["x", "y", "z"][self.axis];
         let d = if self.position == 0.0 {
             c.to_string()
@@ -111,6 +116,71 @@ pub struct Plan {
     pub steps: u64,
     /// Loading stages: mesh walls and `run` chunks (see [`super::staged`]).
     pub staged: bool,
+    /// Every contact every step (`crossdem diff`, [`crate::adapters::AdapterOptions::contacts`]);
+    /// false for every other run, whose deck is then the one it always was.
+    pub contacts: bool,
+}
+
+impl Plan {
+    /// Values per entry of the diff-mode `pair/gran/local` and `wall/gran/local` computes (`id
+    /// force_normal force_tangential history delta`): 3 IDs, 3 + 3 forces, the history (the
+    /// tangential spring's 3, and 3 more with epsd2 rolling), δ last.
+    pub fn contact_fields(&self) -> usize {
+        3 + 3 + 3 + 3 + if self.rolling { 3 } else { 0 } + 1
+    }
+}
+
+/// The per-contact computes and dumps of a diff-mode deck (see [`CONTACTS`]).
+pub(super) fn contact_output(plan: &Plan, pairs: bool, mesh_walls: bool) -> String {
+    let n = plan.contact_fields();
+    let cols = |c: &str| {
+        (1..=n)
+            .map(|k| format!("c_{c}[{k}]"))
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
+    let format = (0..n).map(|_| "%.17g").collect::<Vec<_>>().join(" ");
+    let mut s = String::new();
+    s.push_str(
+        "# ---- crossdem diff: every contact every step; per entry the IDs, the normal and\n",
+    );
+    s.push_str("# tangential force on the first, the history, δ ----\n");
+    if pairs {
+        let _ = writeln!(
+            s,
+            "dump            dcp all local 1 {CONTACTS} {}",
+            cols("pgl")
+        );
+        let _ = writeln!(s, "dump_modify     dcp format \"{format}\"");
+    }
+    if mesh_walls {
+        let _ = writeln!(
+            s,
+            "compute         wgl all wall/gran/local id force_normal force_tangential history delta"
+        );
+        let _ = writeln!(
+            s,
+            "dump            dcw all local 1 {WALL_CONTACTS} {}",
+            cols("wgl")
+        );
+        let _ = writeln!(s, "dump_modify     dcw format \"{format}\"");
+    }
+    if !mesh_walls {
+        for w in &plan.walls {
+            let _ = writeln!(s, "variable        dc{} atom {}", w.id, w.overlap());
+            let _ = writeln!(
+                s,
+                "dump            dc{} all custom 1 wall_{}.txt id v_dc{} f_force_{}[1] f_force_{}[2] f_force_{}[3]",
+                w.id, w.id, w.id, w.id, w.id, w.id
+            );
+            let _ = writeln!(
+                s,
+                "dump_modify     dc{} format \"%d %.17g %.17g %.17g %.17g\" sort id",
+                w.id
+            );
+        }
+    }
+    s
 }
 
 fn unsupported(setup: &Setup, why: impl Into<String>) -> Error {
@@ -605,6 +675,7 @@ pub fn plan(setup: &Setup) -> Result<Plan> {
         every: setup.output_every,
         steps: setup.steps,
         staged,
+        contacts: false,
     })
 }
 
@@ -1124,12 +1195,24 @@ pub fn render(setup: &Setup, plan: &Plan) -> Generated {
     line!("thermo_modify   format float %.17g norm no lost error flush no");
     line!("thermo          {}", plan.every);
     line!("thermo_log      {THERMO}");
-    if plan.pair_dump {
+    // A pair style allows one pair/gran/local compute: diff's asks for more, so the pair dump
+    // reads its δ where that one puts it.
+    let delta_col = if plan.contacts {
+        line!(
+            "compute         pgl all pair/gran/local id force_normal force_tangential history delta"
+        );
+        plan.contact_fields()
+    } else if plan.pair_dump {
         line!("compute         pgl all pair/gran/local id delta");
+        4
+    } else {
+        4
+    };
+    if plan.pair_dump {
         line!("# columns: atom IDs, periodic flag (unused), δ");
         if plan.every > 1 && !plan.steps.is_multiple_of(plan.every as u64) {
             line!(
-                "dump            dl all local {} {PAIRS} c_pgl[1] c_pgl[2] c_pgl[4]",
+                "dump            dl all local {} {PAIRS} c_pgl[1] c_pgl[2] c_pgl[{delta_col}]",
                 plan.every
             );
             let e = plan.every;
@@ -1140,11 +1223,14 @@ pub fn render(setup: &Setup, plan: &Plan) -> Generated {
             line!("dump_modify     dl every v_dnext first yes format \"%.0f %.0f %.17g\"");
         } else {
             line!(
-                "dump            dl all local {} {PAIRS} c_pgl[1] c_pgl[2] c_pgl[4]",
+                "dump            dl all local {} {PAIRS} c_pgl[1] c_pgl[2] c_pgl[{delta_col}]",
                 plan.every
             );
             line!("dump_modify     dl format \"%.0f %.0f %.17g\"");
         }
+    }
+    if plan.contacts {
+        s.push_str(&contact_output(plan, true, false));
     }
     line!("");
     line!("run             {}", setup.steps);

@@ -316,7 +316,8 @@ pub fn run(setup: &Setup, opts: &AdapterOptions) -> Result<ExternalRun> {
         engine: ENGINE.into(),
         why,
     })?;
-    let plan = deck::plan(setup)?;
+    let mut plan = deck::plan(setup)?;
+    plan.contacts = opts.contacts;
     let generated = deck::render(setup, &plan);
     let work = WorkDir::new(ENGINE, &setup.name, opts.keep)?;
     generated.write_to(work.path())?;
@@ -399,6 +400,21 @@ pub fn run(setup: &Setup, opts: &AdapterOptions) -> Result<ExternalRun> {
         Ok(t) => t,
         Err(e) => return Err(fail(work, format!("truncated output: {e}"), &done.stderr)),
     };
+    let contacts = if plan.contacts {
+        let steps: Vec<u64> = rows.iter().map(|r| r[0] as u64).collect();
+        match parse::read_contacts(&dir, setup, &plan, &steps) {
+            Ok(c) => Some(c),
+            Err(e) => {
+                return Err(fail(
+                    work,
+                    format!("truncated or unreadable contact output: {e}"),
+                    &done.stderr,
+                ))
+            }
+        }
+    } else {
+        None
+    };
     if let Err(defect) = super::check_output(setup, &trace, &generated) {
         return Err(fail(
             work,
@@ -436,5 +452,6 @@ pub fn run(setup: &Setup, opts: &AdapterOptions) -> Result<ExternalRun> {
         provenance,
         workdir: work.finish(),
         guards,
+        contacts,
     })
 }

@@ -260,3 +260,259 @@ pub fn assemble(
     }
     Ok(trace)
 }
+
+/// A dump's entries by timestep.
+pub type DumpBlocks = std::collections::BTreeMap<u64, Vec<Vec<f64>>>;
+
+/// The blocks of a LIGGGHTS dump (`dump local`, or `dump custom` of per-atom values) by
+/// timestep, each entry with exactly `fields` values, every one a finite number.
+///
+/// A chunked deck (staged) writes a step's block again at the next `run`'s set-up; the last
+/// block of a step is kept, as of the thermo rows. Anything else is an error naming the line: a
+/// short block, an entry of the wrong width or a non-number is what a run killed mid-write
+/// leaves, and a verdict must never be drawn from it.
+pub fn read_dump(path: &Path, fields: usize) -> Result<DumpBlocks, String> {
+    let f =
+        std::fs::File::open(path).map_err(|e| format!("{} not written: {e}", path.display()))?;
+    let mut lines = std::io::BufReader::new(f).lines().enumerate();
+    let mut out = std::collections::BTreeMap::new();
+    let bad = |n: usize, what: &str| format!("{}: line {}: {what}", path.display(), n + 1);
+    let mut next = |what: &str| -> Result<(usize, String), String> {
+        match lines.next() {
+            Some((n, Ok(l))) => Ok((n, l)),
+            Some((n, Err(e))) => Err(bad(n, &e.to_string())),
+            None => Err(format!(
+                "{}: ends inside a block, before {what}",
+                path.display()
+            )),
+        }
+    };
+    while let Ok((n, l)) = next("") {
+        if l.trim().is_empty() {
+            continue;
+        }
+        if l.trim() != "ITEM: TIMESTEP" {
+            return Err(bad(
+                n,
+                &format!("expected `ITEM: TIMESTEP`, found `{}`", l.trim()),
+            ));
+        }
+        let (n, l) = next("the step number")?;
+        let step: u64 = l
+            .trim()
+            .parse()
+            .map_err(|_| bad(n, "step is not an integer"))?;
+        let (n, l) = next("NUMBER OF ENTRIES")?;
+        if !(l.starts_with("ITEM: NUMBER OF ENTRIES") || l.starts_with("ITEM: NUMBER OF ATOMS")) {
+            return Err(bad(n, "expected `ITEM: NUMBER OF ENTRIES` or `ATOMS`"));
+        }
+        let (n, l) = next("the entry count")?;
+        let count: usize = l
+            .trim()
+            .parse()
+            .map_err(|_| bad(n, "entry count is not an integer"))?;
+        let (n, l) = next("BOX BOUNDS")?;
+        if !l.starts_with("ITEM: BOX BOUNDS") {
+            return Err(bad(n, "expected `ITEM: BOX BOUNDS`"));
+        }
+        for _ in 0..3 {
+            next("the box bounds")?;
+        }
+        let (n, l) = next("ENTRIES")?;
+        if !(l.starts_with("ITEM: ENTRIES") || l.starts_with("ITEM: ATOMS")) {
+            return Err(bad(n, "expected `ITEM: ENTRIES` or `ITEM: ATOMS`"));
+        }
+        let mut block = Vec::with_capacity(count);
+        for _ in 0..count {
+            let (n, l) = next("all entries")?;
+            let v: Vec<&str> = l.split_whitespace().collect();
+            if v.len() != fields {
+                return Err(bad(
+                    n,
+                    &format!(
+                        "an entry has {} fields, not {fields} (a partly written dump)",
+                        v.len()
+                    ),
+                ));
+            }
+            let row = v
+                .iter()
+                .map(|x| match x.parse::<f64>() {
+                    Ok(y) if y.is_finite() => Ok(y),
+                    Ok(_) => Err(bad(n, &format!("`{x}` is not finite"))),
+                    Err(_) => Err(bad(n, &format!("`{x}` is not a number"))),
+                })
+                .collect::<Result<Vec<f64>, String>>()?;
+            block.push(row);
+        }
+        out.insert(step, block);
+    }
+    Ok(out)
+}
+
+/// Every contact of every step `steps` lists, from a diff-mode deck's dumps (see
+/// [`super::deck::CONTACTS`]), keyed by the bodies' identities and turned to the forces on the
+/// second body. A step the thermo log has and a dump lacks is a truncated run, and an error.
+pub fn read_contacts(
+    dir: &Path,
+    setup: &Setup,
+    plan: &Plan,
+    steps: &[u64],
+) -> Result<crate::adapters::ContactLog, String> {
+    use crate::adapters::{ContactKey, ContactState};
+    let n = plan.contact_fields();
+    let nat = setup.spheres.len();
+    let mut log: crate::adapters::ContactLog =
+        steps.iter().map(|&s| (s, Default::default())).collect();
+    let sphere = |x: f64, what: &str| -> Result<usize, String> {
+        let i = x as usize;
+        if x != i as f64 || i < 1 || i > nat {
+            return Err(format!("{what}: atom ID {x} is not one of 1..{nat}"));
+        }
+        Ok(i - 1)
+    };
+    let v3 = |r: &[f64], k: usize, sign: f64| [sign * r[k], sign * r[k + 1], sign * r[k + 2]];
+    let mut sources: Vec<(std::path::PathBuf, DumpBlocks, usize)> = Vec::new();
+    let pairs = dir.join(super::deck::CONTACTS);
+    sources.push((pairs.clone(), read_dump(&pairs, n)?, 0));
+    if plan.staged {
+        let walls = dir.join(super::deck::WALL_CONTACTS);
+        sources.push((walls.clone(), read_dump(&walls, n)?, 1));
+    } else {
+        for (k, w) in plan.walls.iter().enumerate() {
+            let p = dir.join(format!("wall_{}.txt", w.id));
+            sources.push((p.clone(), read_dump(&p, 5)?, 2 + k));
+        }
+    }
+    for (path, blocks, kind) in &sources {
+        for &step in steps {
+            let Some(block) = blocks.get(&step) else {
+                return Err(format!(
+                    "truncated output: {} has no block for step {step}, which the thermo log has",
+                    path.display()
+                ));
+            };
+            let here = log.get_mut(&step).expect("every step is in the log");
+            for r in block {
+                let what = path.display().to_string();
+                let (key, state) = match kind {
+                    // Pair: force on the first atom listed; the second body is the higher index.
+                    // LIGGGHTS stores the tangential spring as the displacement of the first
+                    // atom relative to the second (f_t on it is −k_t·ξ), which on the second body
+                    // is the core's elongation: the same vector with the pair's sign.
+                    0 => {
+                        let (a, b) = (sphere(r[0], &what)?, sphere(r[1], &what)?);
+                        let sign = if a > b { 1.0 } else { -1.0 };
+                        (
+                            ContactKey::Pair(a.min(b), a.max(b)),
+                            ContactState {
+                                delta: r[n - 1],
+                                normal: v3(r, 3, sign),
+                                tangential: v3(r, 6, sign),
+                                spring: Some(v3(r, 9, sign)),
+                                applied: false,
+                            },
+                        )
+                    }
+                    // Mesh wall: mesh index (the walls' order), triangle, atom; force on the atom.
+                    1 => {
+                        let m = r[0] as usize;
+                        let Some(w) = plan.walls.get(m).filter(|_| r[0] == m as f64) else {
+                            return Err(format!("{what}: mesh {} is not one of the walls", r[0]));
+                        };
+                        (
+                            ContactKey::Wall {
+                                sphere: sphere(r[2], &what)?,
+                                plane: w.plane,
+                            },
+                            ContactState {
+                                delta: r[n - 1],
+                                normal: v3(r, 3, 1.0),
+                                tangential: v3(r, 6, 1.0),
+                                // As a pair's first atom: f_t on the sphere is −k_t·ξ. (No case
+                                // has a frictional mesh wall yet: diff ignores the spring of a
+                                // contact whose rule has no tangential slot.)
+                                spring: Some(v3(r, 9, 1.0)),
+                                applied: false,
+                            },
+                        )
+                    }
+                    // Primitive wall: every atom's δ and stored wall force; a contact where δ ≥ 0
+                    // (the wall counts δ = 0) or a force acts.
+                    k => {
+                        let w = &plan.walls[k - 2];
+                        let f = [r[2], r[3], r[4]];
+                        if r[1] < 0.0 && f.iter().all(|&x| x == 0.0) {
+                            continue;
+                        }
+                        let mut normal = [0.0; 3];
+                        normal[w.axis] = f[w.axis];
+                        let mut tangential = f;
+                        tangential[w.axis] = 0.0;
+                        (
+                            ContactKey::Wall {
+                                sphere: sphere(r[0], &what)?,
+                                plane: w.plane,
+                            },
+                            ContactState {
+                                delta: r[1],
+                                normal,
+                                tangential,
+                                spring: None,
+                                // The wall fix's stored force is the one the step applied.
+                                applied: true,
+                            },
+                        )
+                    }
+                };
+                // A sphere on both triangles of a mesh (its diagonal) is one contact of the
+                // plane: the forces add.
+                match here.get_mut(&key) {
+                    Some(s) => {
+                        for i in 0..3 {
+                            s.normal[i] += state.normal[i];
+                            s.tangential[i] += state.tangential[i];
+                        }
+                        s.delta = s.delta.max(state.delta);
+                        s.spring = None;
+                    }
+                    None => {
+                        here.insert(key, state);
+                    }
+                }
+            }
+        }
+    }
+    Ok(log)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::read_dump;
+
+    fn dump(text: &str) -> Result<super::DumpBlocks, String> {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("d.txt");
+        std::fs::write(&p, text).unwrap();
+        read_dump(&p, 3)
+    }
+
+    const HEAD: &str = "ITEM: TIMESTEP\n7\nITEM: NUMBER OF ENTRIES\n2\nITEM: BOX BOUNDS mm mm mm\n\
+                        0 1\n0 1\n0 1\nITEM: ENTRIES c_a[1] c_a[2] c_a[3]\n";
+
+    /// A contact dump is read only whole: a verdict drawn from half a block, a NaN or a cut
+    /// line would be a verdict on nothing.
+    #[test]
+    fn a_contact_dump_is_whole_and_finite_or_an_error() {
+        let ok = dump(&format!("{HEAD}1 2 0.5\n2 3 1e-5\n")).unwrap();
+        assert_eq!(ok[&7], vec![vec![1.0, 2.0, 0.5], vec![2.0, 3.0, 1e-5]]);
+        let short = dump(&format!("{HEAD}1 2 0.5\n")).unwrap_err();
+        assert!(short.contains("ends inside a block"), "{short}");
+        let cut = dump(&format!("{HEAD}1 2 0.5\n2 3\n")).unwrap_err();
+        assert!(cut.contains("has 2 fields, not 3"), "{cut}");
+        for bad in ["nan", "inf", "-inf", "1e999", "0x1"] {
+            let e = dump(&format!("{HEAD}1 2 0.5\n2 3 {bad}\n")).unwrap_err();
+            assert!(e.contains("line 11"), "{bad}: {e}");
+        }
+    }
+}

@@ -400,6 +400,10 @@ pub fn render(setup: &Setup, plan: &Plan, model: &str, out: &mut String) {
     line!("variable        hnow equal {}", x.extent(2));
     line!("variable        stepnow equal step");
     line!("");
+    if plan.contacts {
+        line!("compute         pgl all pair/gran/local id force_normal force_tangential history delta");
+        out.push_str(&super::deck::contact_output(plan, true, true));
+    }
     line!("# step 0: set-up and its thermo row");
     line!("run             0 post no");
     let every = plan.every as u64;

@@ -10,7 +10,7 @@ use super::quote::{csv_field, python_comment, python_str, shell_word};
 use super::{
     engine_error, failure_text, num, process, run_error, AdapterOptions, ExternalRun, Generated,
 };
-use super::{Provenance, WorkDir};
+use super::{ContactLog, Provenance, WorkDir};
 use crate::dem::model::{ContactRule, Damping};
 use crate::error::{Error, Result};
 use crate::scene::{
@@ -522,8 +522,72 @@ pub fn conventions(scene: Conventions) -> Conventions {
     }
 }
 
+/// `crossdem diff`'s interaction recorder: every real interaction at every iteration, after
+/// the forces of t_n (a PyRunner just before the integrator, as the trace's recorder), written
+/// as `step,A,B,δ,Fn,Fs` lines with the bodies as `sN` (sphere N) or `pN` (plane N) and one
+/// `step,end` line closing each iteration, so that a cut file is seen as cut. Only a diff-mode
+/// script has it ([`generate_for`]).
+const CONTACT_RECORDER: &str = r#"
+# ---- crossdem diff: every real interaction at every iteration, after the forces of t_n:
+# the bodies (sN sphere, pN plane), penetrationDepth, normalForce and shearForce (on id2) ----
+sphere_of = dict((bid, k) for k, bid in enumerate(spheres))
+plane_of = dict((pid, k) for k, pid in enumerate(planes))
+contact_rows = []
+
+
+def record_contacts():
+    n = str(O.iter)
+    for i in O.interactions:
+        if not i.isReal:
+            continue
+        ends = ['s%d' % sphere_of[b] if b in sphere_of else 'p%d' % plane_of[b]
+                for b in (i.id1, i.id2)]
+        fn = i.phys.normalForce
+        fs = i.phys.shearForce
+        cells = [i.geom.penetrationDepth, fn[0], fn[1], fn[2], fs[0], fs[1], fs[2]]
+        contact_rows.append(','.join([n] + ends + [text(x) for x in cells]))
+    contact_rows.append(n + ',end')
+
+
+O.engines = O.engines[:-1] + [PyRunner(command='record_contacts()', iterPeriod=1,
+                                       initRun=True)] + O.engines[-1:]
+"#;
+
+/// Where a script's run starts (both bodies).
+const RUN_LINE: &str = "\nO.run(NSTEPS + 1, True)";
+
+/// Written after everything else: the interactions the recorder kept.
+const CONTACT_WRITER: &str = r#"
+with open('contacts.csv.part', 'w') as fh:
+    for line in contact_rows:
+        fh.write(line + '\n')
+os.replace('contacts.csv.part', 'contacts.csv')
+"#;
+
+/// The interactions file of a diff-mode run.
+pub const CONTACTS: &str = "contacts.csv";
+
 /// The script and packing for a scene, or why YADE cannot run it exactly.
 pub fn generate(setup: &Setup) -> Result<Generated> {
+    generate_for(setup, false)
+}
+
+/// [`generate`], with `contacts` (`crossdem diff`) the interaction recorder added: a normal
+/// run's script is the same file without it.
+pub fn generate_for(setup: &Setup, contacts: bool) -> Result<Generated> {
+    let mut g = generate_plain(setup)?;
+    if contacts {
+        let script = &mut g.files[0].1;
+        let at = script
+            .rfind(RUN_LINE)
+            .expect("both script bodies start their run with O.run(NSTEPS + 1, True)");
+        script.insert_str(at, CONTACT_RECORDER);
+        script.push_str(CONTACT_WRITER);
+    }
+    Ok(g)
+}
+
+fn generate_plain(setup: &Setup) -> Result<Generated> {
     let names: Vec<String> = setup.materials.iter().map(|m| m.name.clone()).collect();
     let staged = !setup.stages.is_empty();
     let pairs = touching_pairs(setup);
@@ -1161,7 +1225,7 @@ pub fn run(setup: &Setup, opts: &AdapterOptions) -> Result<ExternalRun> {
         engine: ENGINE.into(),
         why,
     })?;
-    let generated = generate(setup)?;
+    let generated = generate_for(setup, opts.contacts)?;
     let work = WorkDir::new(ENGINE, &setup.name, opts.keep)?;
     generated.write_to(work.path())?;
     let inv = process::Invocation {
@@ -1229,6 +1293,23 @@ pub fn run(setup: &Setup, opts: &AdapterOptions) -> Result<ExternalRun> {
                 &generated,
                 &inv,
             );
+            let contacts = if opts.contacts {
+                match read_contacts(&work.path().join(CONTACTS), setup, trace.len()) {
+                    Ok(c) => Some(c),
+                    Err(e) => {
+                        let dir = kept(work);
+                        return Err(engine_error(
+                            ENGINE,
+                            setup,
+                            format!("truncated or unreadable contact output: {e}"),
+                            &done.stderr,
+                            dir.as_deref(),
+                        ));
+                    }
+                }
+            } else {
+                None
+            };
             Ok(ExternalRun {
                 trace,
                 columns: generated.columns.clone(),
@@ -1236,6 +1317,7 @@ pub fn run(setup: &Setup, opts: &AdapterOptions) -> Result<ExternalRun> {
                 provenance,
                 workdir: kept(work),
                 guards,
+                contacts,
             })
         }
     }
@@ -1319,4 +1401,147 @@ fn staged_constants(setup: &Setup) -> String {
         .collect();
     let _ = writeln!(s, "SPECIMEN_COLUMNS = [{}]", names.join(", "));
     s
+}
+
+/// The interactions a diff-mode script wrote ([`CONTACT_RECORDER`]), keyed by the bodies'
+/// identities and turned to the forces on the second body. Every iteration `0..rows` must be
+/// closed by its `end` line, in order, and every number finite: anything else is a cut or
+/// corrupt file, and an error.
+pub fn read_contacts(path: &Path, setup: &Setup, rows: usize) -> Result<ContactLog, String> {
+    use super::{ContactKey, ContactState};
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("{} not written: {e}", path.display()))?;
+    let mut log = ContactLog::new();
+    let mut open = std::collections::BTreeMap::new();
+    let mut next = 0u64;
+    let bad = |n: usize, what: &str| format!("{}: line {}: {what}", path.display(), n + 1);
+    enum End {
+        Sphere(usize),
+        Plane(usize),
+    }
+    let body = |n: usize, s: &str| -> Result<End, String> {
+        let (kind, k) = s.split_at(s.len().min(1));
+        let k: usize = k
+            .parse()
+            .map_err(|_| bad(n, &format!("`{s}` is not a body")))?;
+        match kind {
+            "s" if k < setup.spheres.len() => Ok(End::Sphere(k)),
+            "p" if k < setup.planes.len() => Ok(End::Plane(k)),
+            _ => Err(bad(n, &format!("`{s}` is not a body of the scene"))),
+        }
+    };
+    for (n, line) in text.lines().enumerate() {
+        let v: Vec<&str> = line.split(',').collect();
+        let step: u64 = v[0]
+            .parse()
+            .map_err(|_| bad(n, "the iteration is not an integer"))?;
+        if step != next {
+            return Err(bad(
+                n,
+                &format!("iteration {step} where {next} was due (a missing or repeated one)"),
+            ));
+        }
+        if v.len() == 2 && v[1] == "end" {
+            log.insert(step, std::mem::take(&mut open));
+            next += 1;
+            continue;
+        }
+        if v.len() != 10 {
+            return Err(bad(n, &format!("{} fields, not 10 (a cut line)", v.len())));
+        }
+        let x = v[3..]
+            .iter()
+            .map(|c| match c.parse::<f64>() {
+                Ok(y) if y.is_finite() => Ok(y),
+                Ok(_) => Err(bad(n, &format!("`{c}` is not finite"))),
+                Err(_) => Err(bad(n, &format!("`{c}` is not a number"))),
+            })
+            .collect::<Result<Vec<f64>, String>>()?;
+        // YADE applies normalForce + shearForce to id2 and their opposite to id1.
+        let (key, sign) = match (body(n, v[1])?, body(n, v[2])?) {
+            (End::Sphere(a), End::Sphere(b)) => (
+                ContactKey::Pair(a.min(b), a.max(b)),
+                if b > a { 1.0 } else { -1.0 },
+            ),
+            (End::Plane(p), End::Sphere(sp)) => (
+                ContactKey::Wall {
+                    sphere: sp,
+                    plane: p,
+                },
+                1.0,
+            ),
+            (End::Sphere(sp), End::Plane(p)) => (
+                ContactKey::Wall {
+                    sphere: sp,
+                    plane: p,
+                },
+                -1.0,
+            ),
+            (End::Plane(_), End::Plane(_)) => continue,
+        };
+        let v3 = |k: usize| [sign * x[k], sign * x[k + 1], sign * x[k + 2]];
+        open.insert(
+            key,
+            ContactState {
+                delta: x[0],
+                normal: v3(1),
+                tangential: v3(4),
+                // ViscEl's and CohFrict's state is the shear force itself, judged as the force.
+                spring: None,
+                applied: true,
+            },
+        );
+    }
+    if !open.is_empty() || next as usize != rows {
+        return Err(format!(
+            "{}: {} iterations closed, the trace has {rows} rows{}",
+            path.display(),
+            next,
+            if open.is_empty() {
+                ""
+            } else {
+                " (the last one is not closed: a cut file)"
+            }
+        ));
+    }
+    Ok(log)
+}
+
+#[cfg(test)]
+mod contact_tests {
+    use super::read_contacts;
+
+    /// The interactions file is read only whole: every iteration closed in order, every line
+    /// complete, every number finite, every body one of the scene's.
+    #[test]
+    fn an_interactions_file_is_whole_and_finite_or_an_error() {
+        let setup = crate::cases::load("oblique-stick").unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("contacts.csv");
+        let read = |text: &str| {
+            std::fs::write(&p, text).unwrap();
+            read_contacts(&p, &setup, 2)
+        };
+        let line = "1,s1,s0,1e-5,10,0,0,0,2,0";
+        let ok = read(&format!("0,end\n{line}\n1,end\n")).unwrap();
+        let c = ok[&1][&crate::adapters::ContactKey::Pair(0, 1)];
+        // The force on id2 (sphere 0) turned to the force on sphere 1.
+        assert_eq!(c.normal, [-10.0, 0.0, 0.0]);
+        assert_eq!(c.tangential, [0.0, -2.0, 0.0]);
+        let e = read(&format!("0,end\n{line}\n")).unwrap_err();
+        assert!(e.contains("not closed"), "{e}");
+        let e = read("0,end\n").unwrap_err();
+        assert!(
+            e.contains("1 iterations closed, the trace has 2 rows"),
+            "{e}"
+        );
+        let e = read("0,end\n1,s1,s0,1e-5,10\n1,end\n").unwrap_err();
+        assert!(e.contains("not 10"), "{e}");
+        let e = read("0,end\n1,s1,s0,nan,10,0,0,0,2,0\n1,end\n").unwrap_err();
+        assert!(e.contains("not finite"), "{e}");
+        let e = read("0,end\n1,s1,s7,1e-5,10,0,0,0,2,0\n1,end\n").unwrap_err();
+        assert!(e.contains("not a body of the scene"), "{e}");
+        let e = read("1,end\n0,end\n").unwrap_err();
+        assert!(e.contains("where 0 was due"), "{e}");
+    }
 }

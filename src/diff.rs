@@ -21,12 +21,12 @@
 //! `DIR/diff.html` plots |Δ| of the parting body's quantities against time, the parting marked,
 //! above the text report.
 //!
-//! Scope: bodies, not contacts. Per-contact quantities (spring histories, arms) from YADE's
-//! interactions and LIGGGHTS' `pair/gran/local` are not read yet; the chain is of the bodies'
-//! quantities, and the reduced scene holds every sphere (diff takes scenes of at most
-//! [`MAX_SPHERES`]).
+//! Contacts: every side also writes every contact every step (the core's probes, YADE's
+//! `O.interactions`, LIGGGHTS' `pair/gran/local`, `wall/gran/local` and wall fixes), matched by
+//! the bodies' identities and compared quantity by quantity (see `docs/diff.md` for what each
+//! engine's output can and cannot say). Diff takes scenes of at most [`MAX_SPHERES`].
 
-use crate::adapters::{self, AdapterOptions};
+use crate::adapters::{self, AdapterOptions, ContactKey};
 use crate::dem::{ContactProbe, World};
 use crate::error::{Error, Result};
 use crate::run::{run_core, Engine, RunOptions};
@@ -173,6 +173,8 @@ pub struct Options {
     pub timeout: Duration,
     /// Write and re-diff the reduced scene.
     pub reduce: bool,
+    /// Keep the engines' work directories (their decks, scripts and dumps) and say where.
+    pub keep: bool,
 }
 
 /// Where two traces part.
@@ -261,21 +263,323 @@ fn quiet_core() -> RunOptions {
     }
 }
 
-/// Runs one side on the prepared scene.
-fn obtain(setup: &Setup, side: Side, timeout: Duration) -> Result<Trace> {
+/// Runs one side on the prepared scene: its trace, and its own contacts where it writes them
+/// (the core's probes; LIGGGHTS' `pair/gran/local` and wall fixes; `None` for YADE, whose
+/// interactions are not read yet).
+fn obtain(setup: &Setup, side: Side, opts: &Options) -> Result<(Trace, Option<Log>)> {
     match side.who {
-        Who::Core | Who::CoreAs(_) => core_under(setup, follower(setup, side)),
+        Who::Core | Who::CoreAs(_) => {
+            let set = follower(setup, side);
+            let t = core_under(setup, set)?;
+            let log = core_log(setup, set, setup.steps as usize)?;
+            Ok((t, Some(log)))
+        }
         Who::External(e) => {
+            let (timeout, keep) = (opts.timeout, opts.keep);
             let mut opts = AdapterOptions::from_env();
             opts.timeout = Some(timeout);
+            opts.keep = keep;
+            opts.contacts = true;
             let s = as_side(setup, side);
             let run = match e {
                 Engine::Yade => adapters::yade::run(&s, &opts)?,
                 _ => adapters::liggghts::run(&s, &opts)?,
             };
-            Ok(run.trace)
+            let log = run
+                .contacts
+                .as_ref()
+                .map(|c| engine_log(setup, &run.trace, c));
+            if let Some(w) = &run.workdir {
+                eprintln!("{side}: work directory kept at {}", w.display());
+            }
+            Ok((run.trace, log))
         }
     }
+}
+
+/// One contact's quantities as diff compares them: overlap, the signed normal force (positive
+/// pushes the bodies apart), the tangential force and spring on the second body.
+///
+/// `applied` is false for LIGGGHTS' forces: `pair/gran/local` and `wall/gran/local` do not
+/// report the force the step applied but evaluate the contact again when the dump asks, after
+/// the step, with the end-of-step velocities (the step's dashpot saw the half-step ones) and a
+/// moving mesh's velocity for the next step (measured on the staged specimen: a top-wall
+/// contact's reported f_n is 11233.42 N where the sphere received 11266.04 N, the same in the
+/// core and in LIGGGHTS' own per-atom force). Those are shown, not judged; the overlap and the
+/// spring are state, and are judged.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct Cq {
+    delta: f64,
+    fn_: f64,
+    ft: [f64; 3],
+    spring: Option<[f64; 3]>,
+    applied: bool,
+}
+
+/// Each step's contacts, keyed by the bodies' identities.
+type Log = BTreeMap<usize, BTreeMap<ContactKey, Cq>>;
+
+/// The key of a core probe, and the sign that turns its force on `b` into the force on the
+/// key's second body.
+fn probe_key(p: &ContactProbe) -> (ContactKey, f64) {
+    use crate::guards::Body;
+    match (p.a, p.b) {
+        (Body::Sphere(i), Body::Sphere(j)) => (
+            ContactKey::Pair(i.min(j), i.max(j)),
+            if j > i { 1.0 } else { -1.0 },
+        ),
+        (Body::Plane(k), Body::Sphere(i)) => (
+            ContactKey::Wall {
+                sphere: i,
+                plane: k,
+            },
+            1.0,
+        ),
+        (Body::Sphere(i), Body::Plane(k)) => (
+            ContactKey::Wall {
+                sphere: i,
+                plane: k,
+            },
+            -1.0,
+        ),
+        (Body::Plane(k), Body::Plane(l)) => (ContactKey::Pair(usize::MAX - k, usize::MAX - l), 1.0),
+    }
+}
+
+/// The core's contacts over the first `steps` steps under `c`, from its probes.
+fn core_log(setup: &Setup, c: Set, steps: usize) -> Result<Log> {
+    let series = contact_series(setup, c, steps)?;
+    let mut log: Log = BTreeMap::new();
+    for probes in series.values() {
+        for (k, p) in probes {
+            let (key, sign) = probe_key(p);
+            let v = |x: nalgebra::Vector3<f64>| [sign * x.x, sign * x.y, sign * x.z];
+            log.entry(*k).or_default().insert(
+                key,
+                Cq {
+                    delta: p.delta,
+                    fn_: p.fn_,
+                    ft: v(p.ft),
+                    spring: Some(v(p.spring)),
+                    applied: true,
+                },
+            );
+        }
+    }
+    Ok(log)
+}
+
+/// An engine's contacts: the normal force signed along the line from the first body to the
+/// second (the plane's normal for a wall), taken from the side's own positions at that step.
+fn engine_log(setup: &Setup, trace: &Trace, c: &adapters::ContactLog) -> Log {
+    let pos = |i: usize, row: usize| -> Option<nalgebra::Vector3<f64>> {
+        let n = sphere_name(setup, i);
+        let g = |f: &str| {
+            trace
+                .get(&format!("{n}.{f}"))
+                .and_then(|v| v.get(row).copied())
+        };
+        Some(nalgebra::Vector3::new(g("x")?, g("y")?, g("z")?))
+    };
+    let mut log: Log = BTreeMap::new();
+    for (&step, contacts) in c {
+        let row = step as usize;
+        let day = log.entry(row).or_default();
+        for (key, st) in contacts {
+            let dir = match *key {
+                ContactKey::Pair(i, j) => match (pos(i, row), pos(j, row)) {
+                    (Some(a), Some(b)) => (b - a).normalize(),
+                    _ => continue,
+                },
+                ContactKey::Wall { plane, .. } => setup.planes[plane].normal,
+            };
+            let n = nalgebra::Vector3::from(st.normal);
+            // A rule without a tangential slot has no spring in the core; LIGGGHTS' pair style
+            // keeps integrating its history there (capped by μ = 0), which means nothing.
+            let mats = match *key {
+                ContactKey::Pair(i, j) => (setup.spheres[i].material, setup.spheres[j].material),
+                ContactKey::Wall { sphere, plane } => {
+                    (setup.spheres[sphere].material, setup.planes[plane].material)
+                }
+            };
+            let sprung = setup
+                .rule(mats.0, mats.1)
+                .is_some_and(|r| r.tangential.is_some());
+            day.insert(
+                *key,
+                Cq {
+                    delta: st.delta,
+                    fn_: n.dot(&dir),
+                    ft: st.tangential,
+                    spring: st.spring.filter(|_| sprung),
+                    applied: st.applied,
+                },
+            );
+        }
+    }
+    log
+}
+
+fn key_name(setup: &Setup, k: &ContactKey) -> String {
+    match *k {
+        ContactKey::Pair(i, j) if i < setup.spheres.len() && j < setup.spheres.len() => {
+            format!("{}–{}", sphere_name(setup, i), sphere_name(setup, j))
+        }
+        ContactKey::Pair(..) => "planes".into(),
+        ContactKey::Wall { sphere, plane } => {
+            format!(
+                "{}–{}",
+                sphere_name(setup, sphere),
+                setup.planes[plane].name
+            )
+        }
+    }
+}
+
+type CqGet = fn(&Cq) -> Option<[f64; 3]>;
+
+/// The contact quantities, in the order a step computes them (springs, then forces, then the
+/// motion's overlap): that orders quantities that part at the same step, the cause first. A
+/// force is there only where it is the one the step applied.
+fn contact_quantities() -> [(&'static str, CqGet); 4] {
+    [
+        ("tangential spring", |c| c.spring),
+        ("tangential force", |c| c.applied.then_some(c.ft)),
+        ("normal force", |c| c.applied.then_some([c.fn_, 0.0, 0.0])),
+        ("overlap", |c| Some([c.delta, 0.0, 0.0])),
+    ]
+}
+
+/// Each (contact, quantity)'s first parting between two logs over the rows `rows`, by step
+/// then quantity rank. A contact one side has and the other has not at a step counts as zero
+/// there (a contact that starts a step apart parts on its force); a quantity only one side
+/// writes (YADE's spring, a primitive wall's) is not compared.
+fn contact_partings(
+    a: &Log,
+    b: &Log,
+    rel: f64,
+    abs: f64,
+    rows: std::ops::Range<usize>,
+) -> Vec<(usize, ContactKey, &'static str)> {
+    // An absent contact is judged on its overlap and spring (zero), not on forces that might
+    // be re-evaluations on the other side.
+    let zero = Cq {
+        spring: None,
+        applied: false,
+        ..Default::default()
+    };
+    let mut out = Vec::new();
+    for (rank, (name, get)) in contact_quantities().into_iter().enumerate() {
+        let scale = [a, b]
+            .iter()
+            .flat_map(|l| l.range(rows.clone()))
+            .flat_map(|(_, m)| m.values())
+            .filter_map(get)
+            .flatten()
+            .map(f64::abs)
+            .filter(|x| x.is_finite())
+            .fold(0.0, f64::max);
+        let bound = abs + rel * scale;
+        let mut first: BTreeMap<ContactKey, usize> = BTreeMap::new();
+        for row in rows.clone() {
+            let (Some(ma), Some(mb)) = (a.get(&row), b.get(&row)) else {
+                continue;
+            };
+            for key in ma.keys().chain(mb.keys()) {
+                if first.contains_key(key) {
+                    continue;
+                }
+                let (ca, cb) = (ma.get(key).unwrap_or(&zero), mb.get(key).unwrap_or(&zero));
+                let (x, y) = match (get(ca), get(cb)) {
+                    (Some(x), Some(y)) => (x, y),
+                    // Absent on one side: zero there, for the quantities the other writes.
+                    (Some(x), None) if !mb.contains_key(key) => (x, [0.0; 3]),
+                    (None, Some(y)) if !ma.contains_key(key) => ([0.0; 3], y),
+                    _ => continue,
+                };
+                let d = (0..3).map(|i| (x[i] - y[i]).abs()).fold(0.0, f64::max);
+                if d.is_nan() || d > bound {
+                    first.insert(*key, row);
+                }
+            }
+        }
+        out.extend(first.into_iter().map(|(k, row)| (row, rank, k, name)));
+    }
+    out.sort_by_key(|x| (x.0, x.1, x.2));
+    out.into_iter().map(|(row, _, k, n)| (row, k, n)).collect()
+}
+
+/// The contact's state on both sides at `rows`.
+fn contact_table(
+    setup: &Setup,
+    (la, lb): (&Log, &Log),
+    names: (&str, &str),
+    key: &ContactKey,
+    rows: &[usize],
+) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "  {:<20} {:>5} {:>24} {:>24} {:>11} {:>11}",
+        "quantity", "step", names.0, names.1, "|Δ|", "rel Δ"
+    );
+    let _ = setup;
+    for &r in rows {
+        let get = |l: &Log| l.get(&r).and_then(|m| m.get(key)).copied();
+        let (ca, cb) = (get(la), get(lb));
+        if ca.is_none() && cb.is_none() {
+            let _ = writeln!(s, "  (no contact on either side at step {r})");
+            continue;
+        }
+        let cells = |c: Option<Cq>| -> Vec<Option<f64>> {
+            match c {
+                None => vec![Some(0.0); 8],
+                Some(c) => {
+                    let mut v = vec![Some(c.delta), Some(c.fn_)];
+                    v.extend(c.ft.iter().map(|x| Some(*x)));
+                    match c.spring {
+                        Some(sp) => v.extend(sp.iter().map(|x| Some(*x))),
+                        None => v.extend([None, None, None]),
+                    }
+                    v
+                }
+            }
+        };
+        let labels = [
+            "overlap",
+            "normal force",
+            "tangential x",
+            "tangential y",
+            "tangential z",
+            "spring x",
+            "spring y",
+            "spring z",
+        ];
+        for (k, (x, y)) in cells(ca).into_iter().zip(cells(cb)).enumerate() {
+            let (Some(x), Some(y)) = (x, y) else { continue };
+            if x == 0.0 && y == 0.0 {
+                continue;
+            }
+            let d = (x - y).abs();
+            let m = x.abs().max(y.abs());
+            let _ = writeln!(
+                s,
+                "  {:<20} {:>5} {:>24.16e} {:>24.16e} {:>11.3e} {:>11.3e}",
+                labels[k],
+                r,
+                x,
+                y,
+                d,
+                if m > 0.0 { d / m } else { 0.0 }
+            );
+        }
+        for (side, c) in [(names.0, ca), (names.1, cb)] {
+            if c.is_none() {
+                let _ = writeln!(s, "  ({side} has no such contact at step {r}: zero above)");
+            }
+        }
+    }
+    s
 }
 
 fn core_under(setup: &Setup, c: Set) -> Result<Trace> {
@@ -527,8 +831,8 @@ fn row_table(a: &Trace, b: &Trace, names: (&str, &str), body: &str, rows: &[usiz
 /// Runs the diff and writes `DIR/diff.txt` (and the reduced scene).
 pub fn diff(setup: &Setup, a: Side, b: Side, opts: &Options) -> Result<Outcome> {
     let prepared = prepare(setup, opts.window)?;
-    let ta = obtain(&prepared, a, opts.timeout)?;
-    let tb = obtain(&prepared, b, opts.timeout)?;
+    let (ta, la) = obtain(&prepared, a, opts)?;
+    let (tb, lb) = obtain(&prepared, b, opts)?;
     // The engines' traces come checked (declared columns, finite, complete: see
     // crate::integrity); a non-finite value left in either parts the two at its row.
     let mut r = String::new();
@@ -544,6 +848,15 @@ pub fn diff(setup: &Setup, a: Side, b: Side, opts: &Options) -> Result<Outcome> 
             "agree: every quantity of every sphere within the bound over the window (largest \
              relative difference {:.3e})",
             max_rel(&ta, &tb, usize::MAX)
+        );
+        contacts_section(
+            &prepared,
+            (a, b),
+            (la.as_ref(), lb.as_ref()),
+            &ta,
+            None,
+            opts,
+            &mut r,
         );
         return finish(
             opts,
@@ -583,6 +896,15 @@ pub fn diff(setup: &Setup, a: Side, b: Side, opts: &Options) -> Result<Outcome> 
         &format!("{body}."),
         &rows,
     ));
+    contacts_section(
+        &prepared,
+        (a, b),
+        (la.as_ref(), lb.as_ref()),
+        &ta,
+        Some(&p),
+        opts,
+        &mut r,
+    );
     let plots = plots(&ta, &tb, &p, opts);
     let explained_by = explain(&prepared, a, b, (&ta, &tb), &p, opts, &mut r)?;
     if opts.reduce && !setup.stages.is_empty() {
@@ -616,6 +938,158 @@ pub fn diff(setup: &Setup, a: Side, b: Side, opts: &Options) -> Result<Outcome> 
             report: r,
         },
     )
+}
+
+/// The sides' own contacts (the core's probes, the engines' per-contact output): which
+/// contact quantity parts first, the chain, and that contact on both sides at the step before
+/// and the step of the first contact parting.
+fn contacts_section(
+    setup: &Setup,
+    (a, b): (Side, Side),
+    (la, lb): (Option<&Log>, Option<&Log>),
+    ta: &Trace,
+    p: Option<&Parting>,
+    opts: &Options,
+    r: &mut String,
+) {
+    let (Some(la), Some(lb)) = (la, lb) else {
+        let missing = if la.is_none() { a } else { b };
+        let _ = writeln!(
+            r,
+            "contacts: {missing} writes no per-contact output diff reads (YADE's interactions \
+             are not read yet); the contact chain below is the core's reproduction only"
+        );
+        return;
+    };
+    let t = ta.get("t").unwrap_or(&[]);
+    let (lo, hi) = window_rows(t, opts.window);
+    let parts = contact_partings(la, lb, opts.rel, opts.abs, lo..hi);
+    let Some((row, key, q)) = parts.first().copied() else {
+        let _ = writeln!(
+            r,
+            "contacts (each side's own output): every contact within the bound over the window \
+             ({} contact-steps on {a}, {} on {b}){}",
+            la.range(lo..hi).map(|(_, m)| m.len()).sum::<usize>(),
+            lb.range(lo..hi).map(|(_, m)| m.len()).sum::<usize>(),
+            p.map_or(String::new(), |p| format!(
+                ", though the bodies part at step {}",
+                p.row
+            ))
+        );
+        return;
+    };
+    let _ = writeln!(
+        r,
+        "contacts (each side's own output): `{}` {q} parts first, at step {row}{}",
+        key_name(setup, &key),
+        if p.is_none() {
+            " (the bodies agree within the bound: the exit status is the bodies')"
+        } else {
+            ""
+        }
+    );
+    let chain: Vec<String> = parts
+        .iter()
+        .take(10)
+        .map(|(k, c, q)| format!("{} {q} (step {k})", key_name(setup, c)))
+        .collect();
+    let _ = writeln!(
+        r,
+        "contact chain (the sides' own contacts): {}",
+        chain.join(" → ")
+    );
+    let rows: Vec<usize> = [row.saturating_sub(1), row]
+        .into_iter()
+        .collect::<std::collections::BTreeSet<_>>()
+        .into_iter()
+        .collect();
+    let _ = writeln!(
+        r,
+        "contact `{}` at the step before and the step it parts (forces and spring on `{}`):",
+        key_name(setup, &key),
+        match key {
+            ContactKey::Pair(_, j) => sphere_name(setup, j),
+            ContactKey::Wall { sphere, .. } => sphere_name(setup, sphere),
+        }
+    );
+    r.push_str(&contact_table(
+        setup,
+        (la, lb),
+        (&a.to_string(), &b.to_string()),
+        &key,
+        &rows,
+    ));
+    if q == "tangential spring" {
+        carried_history(setup, (a, b), (la, lb), ta, key, row, r);
+    }
+}
+
+/// A contact that parts on its spring at its first step: does one side's spring equal the
+/// other's plus the spring the same pair had when an earlier contact of theirs ended, turned
+/// into the new tangent plane? Then that side kept the old contact's history across the
+/// separation instead of starting from zero, and the report says so with the numbers.
+fn carried_history(
+    setup: &Setup,
+    (a, b): (Side, Side),
+    (la, lb): (&Log, &Log),
+    ta: &Trace,
+    key: ContactKey,
+    row: usize,
+    r: &mut String,
+) {
+    let at = |l: &Log, k: usize| l.get(&k).and_then(|m| m.get(&key)).copied();
+    if row == 0 || at(la, row - 1).is_some() || at(lb, row - 1).is_some() {
+        return;
+    }
+    let normal = match key {
+        ContactKey::Pair(i, j) => {
+            let p = |s: usize| -> Option<nalgebra::Vector3<f64>> {
+                let n = sphere_name(setup, s);
+                let g = |f: &str| {
+                    ta.get(&format!("{n}.{f}"))
+                        .and_then(|v| v.get(row).copied())
+                };
+                Some(nalgebra::Vector3::new(g("x")?, g("y")?, g("z")?))
+            };
+            match (p(i), p(j)) {
+                (Some(x), Some(y)) => (y - x).normalize(),
+                _ => return,
+            }
+        }
+        ContactKey::Wall { plane, .. } => setup.planes[plane].normal,
+    };
+    for (side, own, other) in [(b, lb, la), (a, la, lb)] {
+        let (Some(now), Some(then)) = (
+            at(own, row).and_then(|c| c.spring),
+            at(other, row).and_then(|c| c.spring),
+        ) else {
+            continue;
+        };
+        let Some((ended, old)) = (0..row - 1)
+            .rev()
+            .find_map(|k| at(own, k).and_then(|c| c.spring).map(|s| (k, s)))
+        else {
+            continue;
+        };
+        let old = nalgebra::Vector3::from(old);
+        let turned = old - normal * old.dot(&normal);
+        let extra = nalgebra::Vector3::from(now) - nalgebra::Vector3::from(then);
+        let off = (extra - turned).norm() / turned.norm().max(f64::MIN_POSITIVE);
+        if turned.norm() > 0.0 && off <= 1e-3 {
+            let _ = writeln!(
+                r,
+                "history carried over: {side}'s spring at step {row} is the other side's plus the \
+                 spring {side} had when the earlier `{}` contact ended (step {ended}, |ξ| = \
+                 {:.4e} m), turned into the new tangent plane, to {off:.1e}: {side} kept that \
+                 history through the separation (steps {}..{}) instead of starting the new \
+                 contact from zero",
+                key_name(setup, &key),
+                old.norm(),
+                ended + 1,
+                row - 1
+            );
+        }
+    }
 }
 
 /// |Δ| against time of the parting body's quantities that part, the parting step marked.

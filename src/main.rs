@@ -278,6 +278,9 @@ enum Command {
         /// Kill an external engine run after this many seconds.
         #[arg(long, default_value_t = 600.0)]
         timeout: f64,
+        /// Keep the engines' work directories (scripts, decks, contact dumps) and say where.
+        #[arg(long)]
+        keep: bool,
     },
     /// Run one case on a dt ladder in each engine and core variant: every summary metric's
     /// error against the best reference, the fitted order of convergence, and each run's cost.
@@ -723,6 +726,7 @@ fn run_cli(cli: Cli) -> Result<ExitCode, Error> {
             window,
             out,
             timeout,
+            keep,
         } => {
             use crossdem::diff;
             let (a, b): (diff::Side, diff::Side) = (a.parse()?, b.parse()?);
@@ -742,6 +746,7 @@ fn run_cli(cli: Cli) -> Result<ExitCode, Error> {
                 out: out.unwrap_or_else(|| diff::default_out(&case)),
                 timeout: timeout_arg("--timeout", timeout)?,
                 reduce: true,
+                keep,
             };
             let o = diff::diff(&setup, a, b, &opts)?;
             out!("{}", o.report);

@@ -165,7 +165,8 @@ fn staged_scene() -> String {
 /// The 27-sphere staged specimen (servo-driven walls) through diff, every step over the first
 /// 0.04 s: the core under LIGGGHTS' conventions follows LIGGGHTS to round-off until step 295,
 /// where they part on two spheres at once with no convention option to explain it (the
-/// frictional event that moves with LIGGGHTS' neighbour skin): a new finding. YADE and LIGGGHTS
+/// frictional event that moves with LIGGGHTS' neighbour skin): a new finding, which the sides'
+/// own contacts trace to a tangential history LIGGGHTS carried across a separation. YADE and LIGGGHTS
 /// part earlier, at step 111, on the tangential history.
 #[test]
 fn staged_specimen_parts_at_liggghts_step_295_unexplained() {
@@ -191,6 +192,26 @@ fn staged_specimen_parts_at_liggghts_step_295_unexplained() {
     assert!(text.contains("`sphere20.fx` first"), "{text}");
     assert!(text.contains("a new finding"), "{text}");
     assert!(!text.contains("suggest:"), "{text}");
+    // LIGGGHTS' own contacts (pair/gran/local) against the core's: the contact that starts at
+    // step 295 between sphere11 and sphere20 has the same overlap on both sides and a different
+    // first spring increment.
+    assert!(
+        text.contains("`sphere11–sphere20` tangential spring parts first, at step 295"),
+        "{text}"
+    );
+    assert!(
+        text.contains("(no contact on either side at step 294)"),
+        "{text}"
+    );
+    // The cause: LIGGGHTS' first spring of the new contact is the core's plus the spring of the
+    // pair's previous contact (last touching at step 281), turned into the new tangent plane.
+    assert!(
+        text.contains(
+            "history carried over: liggghts's spring at step 295 is the other side's plus the \
+             spring liggghts had when the earlier `sphere11–sphere20` contact ended (step 281"
+        ),
+        "{text}"
+    );
     assert!(
         text.contains("reduced scene: not written for a staged scene"),
         "{text}"
@@ -225,6 +246,69 @@ fn staged_specimen_parts_at_liggghts_step_295_unexplained() {
         dir.path(),
     );
     assert_eq!(code, 0, "{text}");
+}
+
+/// LIGGGHTS' own per-contact output, read back and matched by body identity, agrees with the
+/// core's contacts where the bodies agree: the oblique impact's sphere pair (overlap and
+/// tangential spring every step) and the damped drop's primitive wall (overlap).
+#[test]
+fn liggghts_contacts_agree_with_the_cores() {
+    if !common::have("liggghts", "diff contacts crossdem@liggghts liggghts") {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    for (case, window) in [("oblique-stick", "0,0.04"), ("drop-damped", "0,0.3")] {
+        let (code, text) = diff(
+            &[
+                case,
+                "crossdem@liggghts",
+                "liggghts",
+                "--rel",
+                "1e-9",
+                "--window",
+                window,
+            ],
+            dir.path(),
+        );
+        assert_eq!(code, 0, "{text}");
+        assert!(
+            text.contains("contacts (each side's own output): every contact within the bound"),
+            "{text}"
+        );
+        assert!(!text.contains("(0 contact-steps"), "{text}");
+    }
+}
+
+/// YADE's own interactions (the diff-mode recorder's `O.interactions`), matched by body
+/// identity, agree with the core's under YADE's conventions: the oblique impact's pair and the
+/// staged specimen's spheres and walls, every step.
+#[test]
+fn yade_interactions_agree_with_the_cores() {
+    if !common::have("yade", "diff contacts crossdem@yade yade") {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let staged = staged_scene();
+    for (case, window) in [("oblique-stick", "0,0.04"), (staged.as_str(), "0,0.04")] {
+        let (code, text) = diff(
+            &[
+                case,
+                "crossdem@yade",
+                "yade",
+                "--rel",
+                "1e-9",
+                "--window",
+                window,
+            ],
+            dir.path(),
+        );
+        assert_eq!(code, 0, "{text}");
+        assert!(
+            text.contains("contacts (each side's own output): every contact within the bound"),
+            "{text}"
+        );
+        assert!(!text.contains("(0 contact-steps"), "{text}");
+    }
 }
 
 /// Bad sides and oversized scenes are refused with exit 2, naming what is allowed.

@@ -849,7 +849,8 @@ pub fn diff(setup: &Setup, a: Side, b: Side, opts: &Options) -> Result<Outcome> 
              relative difference {:.3e})",
             max_rel(&ta, &tb, usize::MAX)
         );
-        contacts_section(
+        // Bodies agree: the contacts are reported, and the exit status stays the bodies'.
+        let _ = contacts_section(
             &prepared,
             (a, b),
             (la.as_ref(), lb.as_ref()),
@@ -896,7 +897,7 @@ pub fn diff(setup: &Setup, a: Side, b: Side, opts: &Options) -> Result<Outcome> 
         &format!("{body}."),
         &rows,
     ));
-    contacts_section(
+    let first_contact = contacts_section(
         &prepared,
         (a, b),
         (la.as_ref(), lb.as_ref()),
@@ -905,7 +906,16 @@ pub fn diff(setup: &Setup, a: Side, b: Side, opts: &Options) -> Result<Outcome> 
         opts,
         &mut r,
     );
-    let plots = plots(&ta, &tb, &p, opts);
+    let mut plots = plots(&ta, &tb, &p, opts);
+    if let (Some(c), Some(la), Some(lb)) = (first_contact, la.as_ref(), lb.as_ref()) {
+        plots.extend(contact_plots(
+            &prepared,
+            (la, lb),
+            c,
+            ta.get("t").unwrap_or(&[]),
+            opts,
+        ));
+    }
     let explained_by = explain(&prepared, a, b, (&ta, &tb), &p, opts, &mut r)?;
     if opts.reduce && !setup.stages.is_empty() {
         let _ = writeln!(
@@ -951,7 +961,7 @@ fn contacts_section(
     p: Option<&Parting>,
     opts: &Options,
     r: &mut String,
-) {
+) -> Option<(ContactKey, usize)> {
     let (Some(la), Some(lb)) = (la, lb) else {
         let missing = if la.is_none() { a } else { b };
         let _ = writeln!(
@@ -959,7 +969,7 @@ fn contacts_section(
             "contacts: {missing} writes no per-contact output diff reads (YADE's interactions \
              are not read yet); the contact chain below is the core's reproduction only"
         );
-        return;
+        return None;
     };
     let t = ta.get("t").unwrap_or(&[]);
     let (lo, hi) = window_rows(t, opts.window);
@@ -976,7 +986,7 @@ fn contacts_section(
                 p.row
             ))
         );
-        return;
+        return None;
     };
     let _ = writeln!(
         r,
@@ -1022,6 +1032,63 @@ fn contacts_section(
     if q == "tangential spring" {
         carried_history(setup, (a, b), (la, lb), ta, key, row, r);
     }
+    Some((key, row))
+}
+
+/// |Δ| against time of each compared quantity of the first contact to part, the bound and its
+/// parting marked (the largest component's |Δ| for the vectors).
+fn contact_plots(
+    setup: &Setup,
+    (la, lb): (&Log, &Log),
+    (key, row): (ContactKey, usize),
+    t: &[f64],
+    opts: &Options,
+) -> Vec<String> {
+    use crate::report::plot;
+    if t.is_empty() {
+        return Vec::new();
+    }
+    let span = (t[0], t[t.len() - 1]);
+    let (lo, hi) = window_rows(t, opts.window);
+    let mut out = Vec::new();
+    for (name, get) in contact_quantities() {
+        let value = |l: &Log, k: usize| l.get(&k).and_then(|m| m.get(&key)).and_then(get);
+        let scale = [la, lb]
+            .iter()
+            .flat_map(|l| l.range(lo..hi))
+            .flat_map(|(_, m)| m.values())
+            .filter_map(get)
+            .flatten()
+            .map(f64::abs)
+            .filter(|x| x.is_finite())
+            .fold(0.0, f64::max);
+        let mut both = false;
+        let d: Vec<f64> = (0..t.len())
+            .map(|k| {
+                let (x, y) = (value(la, k), value(lb, k));
+                both |= x.is_some() && y.is_some();
+                let (x, y) = (x.unwrap_or([0.0; 3]), y.unwrap_or([0.0; 3]));
+                (0..3).map(|i| (x[i] - y[i]).abs()).fold(0.0, f64::max)
+            })
+            .collect();
+        if !both {
+            continue; // a quantity one side does not write for this contact
+        }
+        let bound = opts.abs + opts.rel * scale;
+        out.push(plot::diff(&plot::DiffPlot {
+            title: format!("|Δ| {} {name}", key_name(setup, &key)),
+            y_desc: "|Δ|".into(),
+            curve: plot::Curve {
+                engine: "crossdem".into(),
+                points: plot::downsample(t, &d, 2000),
+            },
+            span,
+            tolerance: vec![(span.0, bound), (span.1, bound)],
+            window: opts.window,
+            first_exceeded: t.get(row).copied(),
+        }));
+    }
+    out
 }
 
 /// A contact that parts on its spring at its first step: does one side's spring equal the

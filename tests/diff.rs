@@ -216,6 +216,11 @@ fn staged_specimen_parts_at_liggghts_step_295_unexplained() {
         text.contains("reduced scene: not written for a staged scene"),
         "{text}"
     );
+    let html = std::fs::read_to_string(dir.path().join("diff.html")).unwrap();
+    assert!(
+        html.contains("|Δ| sphere11–sphere20 tangential spring"),
+        "the first contact's plots are in the report"
+    );
     if !common::have("yade", "diff staged yade liggghts") {
         return;
     }

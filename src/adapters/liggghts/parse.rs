@@ -465,16 +465,24 @@ pub fn read_contacts(
                         )
                     }
                 };
-                // A sphere on both triangles of a mesh (its diagonal) is one contact of the
-                // plane: the forces add.
                 match here.get_mut(&key) {
-                    Some(s) => {
+                    // A sphere on both triangles of a mesh (its diagonal) is one contact of the
+                    // plane: the forces add.
+                    Some(s) if *kind == 1 => {
                         for i in 0..3 {
                             s.normal[i] += state.normal[i];
                             s.tangential[i] += state.tangential[i];
                         }
                         s.delta = s.delta.max(state.delta);
                         s.spring = None;
+                    }
+                    // A pair two ranks both report is one contact; listed twice with different
+                    // values it is not one state, and no verdict can use it.
+                    Some(s) if *s == state => {}
+                    Some(_) => {
+                        return Err(format!(
+                            "{what}: step {step} lists one contact twice with different values"
+                        ))
                     }
                     None => {
                         here.insert(key, state);

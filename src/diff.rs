@@ -7,9 +7,10 @@
 //! window on either side) is where the sides part; every column's own first such row orders
 //! the chain (a spin that parts before the velocity it drives, before the position).
 //!
-//! Then the core runs under each side's conventions (the scene's for `crossdem`, the engine's
-//! for `E` and `crossdem@E`), and once per option on which those differ, from side A's set with
-//! that one option switched to side B's value. The option whose switch alone makes the core
+//! Then the core runs under each side's set (the scene's conventions for `crossdem`, the
+//! engine's for `E` and `crossdem@E`; the scene's clamp, or none for `SIDE:unclamped`), and once
+//! per option on which those differ, from side A's set with that one option switched to side
+//! B's value. The option whose switch alone makes the core
 //! leave A where A and B part is the one that explains it; the core under B's set shows how far
 //! it reproduces B. Where the core under a side's own set does not follow that side, no option
 //! explains the difference: that is a new finding, and it is said so.
@@ -20,12 +21,12 @@
 //! `DIR/diff.html` plots |Δ| of the parting body's quantities against time, the parting marked,
 //! above the text report.
 //!
-//! Scope: bodies, not contacts. Per-contact quantities (spring histories, arms) from YADE's
-//! interactions and LIGGGHTS' `pair/gran/local` are not read yet; the chain is of the bodies'
-//! quantities, and the reduced scene holds every sphere (diff takes scenes of at most
-//! [`MAX_SPHERES`]).
+//! Contacts: every side also writes every contact every step (the core's probes, YADE's
+//! `O.interactions`, LIGGGHTS' `pair/gran/local`, `wall/gran/local` and wall fixes), matched by
+//! the bodies' identities and compared quantity by quantity (see `docs/diff.md` for what each
+//! engine's output can and cannot say). Diff takes scenes of at most [`MAX_SPHERES`].
 
-use crate::adapters::{self, AdapterOptions};
+use crate::adapters::{self, AdapterOptions, ContactKey};
 use crate::dem::{ContactProbe, World};
 use crate::error::{Error, Result};
 use crate::run::{run_core, Engine, RunOptions};
@@ -40,15 +41,35 @@ use std::time::Duration;
 /// Per-step output of every sphere is what diff compares: it is for reduced scenes.
 pub const MAX_SPHERES: usize = 64;
 
-/// One side of a diff.
+/// Who runs one side of a diff.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Side {
+pub enum Who {
     /// The core under the scene's own conventions.
     Core,
     /// The core under an engine's conventions, `crossdem@ENGINE`.
     CoreAs(Engine),
     /// YADE or LIGGGHTS, run live.
     External(Engine),
+}
+
+/// One side of a diff: who runs it, and whether the clamp is switched off (`SIDE:unclamped`).
+///
+/// The no-tension clamp is a per-rule scene setting (`no_tension`), not a convention, so a
+/// side cannot take it from an engine's convention set; `:unclamped` runs that side with every
+/// rule's clamp off (the deck with `limitForce off`, the core with `no_tension = false`), so
+/// that a generated deck without the clamp can be held against the core with it, and diff can
+/// name the clamp as the cause.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Side {
+    pub who: Who,
+    pub unclamped: bool,
+}
+
+impl Side {
+    pub const CORE: Side = Side {
+        who: Who::Core,
+        unclamped: false,
+    };
 }
 
 impl FromStr for Side {
@@ -59,31 +80,86 @@ impl FromStr for Side {
             "liggghts" => Some(Engine::Liggghts),
             _ => None,
         };
-        let side = match s {
-            "crossdem" => Some(Side::Core),
-            _ => match s.strip_prefix("crossdem@") {
-                Some(e) => engine(e).map(Side::CoreAs),
-                None => engine(s).map(Side::External),
+        let (base, unclamped) = match s.split_once(':') {
+            Some((base, "unclamped")) => (base, Some(true)),
+            Some(_) => (s, None),
+            None => (s, Some(false)),
+        };
+        let who = match base {
+            "crossdem" => Some(Who::Core),
+            _ => match base.strip_prefix("crossdem@") {
+                Some(e) => engine(e).map(Who::CoreAs),
+                None => engine(base).map(Who::External),
             },
         };
-        side.ok_or_else(|| {
-            Error::Usage(format!(
+        match (who, unclamped) {
+            (Some(who), Some(unclamped)) => Ok(Side { who, unclamped }),
+            _ => Err(Error::Usage(format!(
                 "diff: unknown side `{}`; choose from crossdem, crossdem@yade, \
-                 crossdem@liggghts, yade, liggghts",
+                 crossdem@liggghts, yade, liggghts, each optionally with `:unclamped` (every \
+                 rule's no-tension clamp off)",
                 s.escape_debug()
-            ))
-        })
+            ))),
+        }
     }
 }
 
 impl std::fmt::Display for Side {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Side::Core => write!(f, "crossdem"),
-            Side::CoreAs(e) => write!(f, "crossdem@{}", e.name()),
-            Side::External(e) => write!(f, "{}", e.name()),
+        match self.who {
+            Who::Core => write!(f, "crossdem")?,
+            Who::CoreAs(e) => write!(f, "crossdem@{}", e.name())?,
+            Who::External(e) => write!(f, "{}", e.name())?,
+        }
+        if self.unclamped {
+            write!(f, ":unclamped")?;
+        }
+        Ok(())
+    }
+}
+
+/// What the core is set to follow a side with: the convention options, and the clamp.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Set {
+    pub conventions: Conventions,
+    /// Every rule's `no_tension`, or `None` where the scene's rules differ in it (and the side
+    /// leaves them as they are).
+    pub no_tension: Option<bool>,
+}
+
+impl Set {
+    /// The scene with this set applied.
+    pub fn apply(&self, setup: &Setup) -> Setup {
+        let mut s = setup.clone();
+        s.conventions = self.conventions;
+        if let Some(v) = self.no_tension {
+            for r in &mut s.rules {
+                r.no_tension = v;
+            }
+        }
+        s
+    }
+}
+
+/// The scene's clamp when every rule agrees on it.
+fn scene_clamp(setup: &Setup) -> Option<bool> {
+    let first = setup.rules.first().is_none_or(|r| r.no_tension);
+    setup
+        .rules
+        .iter()
+        .all(|r| r.no_tension == first)
+        .then_some(first)
+}
+
+/// The scene as a side runs it: with every rule's clamp off for `:unclamped`.
+fn as_side(setup: &Setup, side: Side) -> Setup {
+    let mut s = setup.clone();
+    if side.unclamped {
+        for r in &mut s.rules {
+            r.no_tension = false;
         }
     }
+    s
 }
 
 /// What `diff` is asked.
@@ -97,6 +173,8 @@ pub struct Options {
     pub timeout: Duration,
     /// Write and re-diff the reduced scene.
     pub reduce: bool,
+    /// Keep the engines' work directories (their decks, scripts and dumps) and say where.
+    pub keep: bool,
 }
 
 /// Where two traces part.
@@ -131,11 +209,6 @@ pub fn prepare(setup: &Setup, window: Option<(f64, f64)>) -> Result<Setup> {
             MAX_SPHERES
         )));
     }
-    if !setup.stages.is_empty() {
-        return Err(refuse(
-            "a staged scene (servo-controlled walls); diff compares unstaged scenes".into(),
-        ));
-    }
     let mut s = setup.clone();
     if let Some((t0, t1)) = window {
         if !(t0.is_finite() && t1.is_finite() && 0.0 <= t0 && t0 < t1) {
@@ -165,13 +238,21 @@ fn sphere_name(setup: &Setup, i: usize) -> String {
         .unwrap_or_else(|| format!("sphere{i}"))
 }
 
-/// The conventions under which the core follows a side.
-pub fn follower(setup: &Setup, side: Side) -> Conventions {
-    match side {
-        Side::Core => setup.conventions,
-        Side::CoreAs(e) | Side::External(e) => {
+/// The set under which the core follows a side: the engine's conventions, the side's clamp.
+pub fn follower(setup: &Setup, side: Side) -> Set {
+    let conventions = match side.who {
+        Who::Core => setup.conventions,
+        Who::CoreAs(e) | Who::External(e) => {
             adapters::conventions_of(e, setup.conventions).unwrap_or(setup.conventions)
         }
+    };
+    Set {
+        conventions,
+        no_tension: if side.unclamped {
+            Some(false)
+        } else {
+            scene_clamp(setup)
+        },
     }
 }
 
@@ -182,27 +263,327 @@ fn quiet_core() -> RunOptions {
     }
 }
 
-/// Runs one side on the prepared scene.
-fn obtain(setup: &Setup, side: Side, timeout: Duration) -> Result<Trace> {
-    match side {
-        Side::Core => Ok(run_core(setup, &quiet_core())?.0),
-        Side::CoreAs(_) => core_under(setup, follower(setup, side)),
-        Side::External(e) => {
+/// Runs one side on the prepared scene: its trace, and its own contacts where it writes them
+/// (the core's probes; LIGGGHTS' `pair/gran/local` and wall fixes; `None` for YADE, whose
+/// interactions are not read yet).
+fn obtain(setup: &Setup, side: Side, opts: &Options) -> Result<(Trace, Option<Log>)> {
+    match side.who {
+        Who::Core | Who::CoreAs(_) => {
+            let set = follower(setup, side);
+            let t = core_under(setup, set)?;
+            let log = core_log(setup, set, setup.steps as usize)?;
+            Ok((t, Some(log)))
+        }
+        Who::External(e) => {
+            let (timeout, keep) = (opts.timeout, opts.keep);
             let mut opts = AdapterOptions::from_env();
             opts.timeout = Some(timeout);
+            opts.keep = keep;
+            opts.contacts = true;
+            let s = as_side(setup, side);
             let run = match e {
-                Engine::Yade => adapters::yade::run(setup, &opts)?,
-                _ => adapters::liggghts::run(setup, &opts)?,
+                Engine::Yade => adapters::yade::run(&s, &opts)?,
+                _ => adapters::liggghts::run(&s, &opts)?,
             };
-            Ok(run.trace)
+            let log = run
+                .contacts
+                .as_ref()
+                .map(|c| engine_log(setup, &run.trace, c));
+            if let Some(w) = &run.workdir {
+                eprintln!("{side}: work directory kept at {}", w.display());
+            }
+            Ok((run.trace, log))
         }
     }
 }
 
-fn core_under(setup: &Setup, c: Conventions) -> Result<Trace> {
-    let mut s = setup.clone();
-    s.conventions = c;
-    Ok(run_core(&s, &quiet_core())?.0)
+/// One contact's quantities as diff compares them: overlap, the signed normal force (positive
+/// pushes the bodies apart), the tangential force and spring on the second body.
+///
+/// `applied` is false for LIGGGHTS' forces: `pair/gran/local` and `wall/gran/local` do not
+/// report the force the step applied but evaluate the contact again when the dump asks, after
+/// the step, with the end-of-step velocities (the step's dashpot saw the half-step ones) and a
+/// moving mesh's velocity for the next step (measured on the staged specimen: a top-wall
+/// contact's reported f_n is 11233.42 N where the sphere received 11266.04 N, the same in the
+/// core and in LIGGGHTS' own per-atom force). Those are shown, not judged; the overlap and the
+/// spring are state, and are judged.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct Cq {
+    delta: f64,
+    fn_: f64,
+    ft: [f64; 3],
+    spring: Option<[f64; 3]>,
+    applied: bool,
+}
+
+/// Each step's contacts, keyed by the bodies' identities.
+type Log = BTreeMap<usize, BTreeMap<ContactKey, Cq>>;
+
+/// The key of a core probe, and the sign that turns its force on `b` into the force on the
+/// key's second body.
+fn probe_key(p: &ContactProbe) -> (ContactKey, f64) {
+    use crate::guards::Body;
+    match (p.a, p.b) {
+        (Body::Sphere(i), Body::Sphere(j)) => (
+            ContactKey::Pair(i.min(j), i.max(j)),
+            if j > i { 1.0 } else { -1.0 },
+        ),
+        (Body::Plane(k), Body::Sphere(i)) => (
+            ContactKey::Wall {
+                sphere: i,
+                plane: k,
+            },
+            1.0,
+        ),
+        (Body::Sphere(i), Body::Plane(k)) => (
+            ContactKey::Wall {
+                sphere: i,
+                plane: k,
+            },
+            -1.0,
+        ),
+        (Body::Plane(k), Body::Plane(l)) => (ContactKey::Pair(usize::MAX - k, usize::MAX - l), 1.0),
+    }
+}
+
+/// The core's contacts over the first `steps` steps under `c`, from its probes.
+fn core_log(setup: &Setup, c: Set, steps: usize) -> Result<Log> {
+    let series = contact_series(setup, c, steps)?;
+    let mut log: Log = BTreeMap::new();
+    for probes in series.values() {
+        for (k, p) in probes {
+            let (key, sign) = probe_key(p);
+            let v = |x: nalgebra::Vector3<f64>| [sign * x.x, sign * x.y, sign * x.z];
+            log.entry(*k).or_default().insert(
+                key,
+                Cq {
+                    delta: p.delta,
+                    fn_: p.fn_,
+                    ft: v(p.ft),
+                    spring: Some(v(p.spring)),
+                    applied: true,
+                },
+            );
+        }
+    }
+    Ok(log)
+}
+
+/// An engine's contacts: the normal force signed along the line from the first body to the
+/// second (the plane's normal for a wall), taken from the side's own positions at that step.
+fn engine_log(setup: &Setup, trace: &Trace, c: &adapters::ContactLog) -> Log {
+    let pos = |i: usize, row: usize| -> Option<nalgebra::Vector3<f64>> {
+        let n = sphere_name(setup, i);
+        let g = |f: &str| {
+            trace
+                .get(&format!("{n}.{f}"))
+                .and_then(|v| v.get(row).copied())
+        };
+        Some(nalgebra::Vector3::new(g("x")?, g("y")?, g("z")?))
+    };
+    let mut log: Log = BTreeMap::new();
+    for (&step, contacts) in c {
+        let row = step as usize;
+        let day = log.entry(row).or_default();
+        for (key, st) in contacts {
+            let dir = match *key {
+                ContactKey::Pair(i, j) => match (pos(i, row), pos(j, row)) {
+                    (Some(a), Some(b)) => (b - a).normalize(),
+                    _ => continue,
+                },
+                ContactKey::Wall { plane, .. } => setup.planes[plane].normal,
+            };
+            let n = nalgebra::Vector3::from(st.normal);
+            // A rule without a tangential slot has no spring in the core; LIGGGHTS' pair style
+            // keeps integrating its history there (capped by μ = 0), which means nothing.
+            let mats = match *key {
+                ContactKey::Pair(i, j) => (setup.spheres[i].material, setup.spheres[j].material),
+                ContactKey::Wall { sphere, plane } => {
+                    (setup.spheres[sphere].material, setup.planes[plane].material)
+                }
+            };
+            let sprung = setup
+                .rule(mats.0, mats.1)
+                .is_some_and(|r| r.tangential.is_some());
+            day.insert(
+                *key,
+                Cq {
+                    delta: st.delta,
+                    fn_: n.dot(&dir),
+                    ft: st.tangential,
+                    spring: st.spring.filter(|_| sprung),
+                    applied: st.applied,
+                },
+            );
+        }
+    }
+    log
+}
+
+fn key_name(setup: &Setup, k: &ContactKey) -> String {
+    match *k {
+        ContactKey::Pair(i, j) if i < setup.spheres.len() && j < setup.spheres.len() => {
+            format!("{}–{}", sphere_name(setup, i), sphere_name(setup, j))
+        }
+        ContactKey::Pair(..) => "planes".into(),
+        ContactKey::Wall { sphere, plane } => {
+            format!(
+                "{}–{}",
+                sphere_name(setup, sphere),
+                setup.planes[plane].name
+            )
+        }
+    }
+}
+
+type CqGet = fn(&Cq) -> Option<[f64; 3]>;
+
+/// The contact quantities, in the order a step computes them (springs, then forces, then the
+/// motion's overlap): that orders quantities that part at the same step, the cause first. A
+/// force is there only where it is the one the step applied.
+fn contact_quantities() -> [(&'static str, CqGet); 4] {
+    [
+        ("tangential spring", |c| c.spring),
+        ("tangential force", |c| c.applied.then_some(c.ft)),
+        ("normal force", |c| c.applied.then_some([c.fn_, 0.0, 0.0])),
+        ("overlap", |c| Some([c.delta, 0.0, 0.0])),
+    ]
+}
+
+/// Each (contact, quantity)'s first parting between two logs over the rows `rows`, by step
+/// then quantity rank. A contact one side has and the other has not at a step counts as zero
+/// there (a contact that starts a step apart parts on its force); a quantity only one side
+/// writes (YADE's spring, a primitive wall's) is not compared.
+fn contact_partings(
+    a: &Log,
+    b: &Log,
+    rel: f64,
+    abs: f64,
+    rows: std::ops::Range<usize>,
+) -> Vec<(usize, ContactKey, &'static str)> {
+    // An absent contact is judged on its overlap and spring (zero), not on forces that might
+    // be re-evaluations on the other side.
+    let zero = Cq {
+        spring: None,
+        applied: false,
+        ..Default::default()
+    };
+    let mut out = Vec::new();
+    for (rank, (name, get)) in contact_quantities().into_iter().enumerate() {
+        let scale = [a, b]
+            .iter()
+            .flat_map(|l| l.range(rows.clone()))
+            .flat_map(|(_, m)| m.values())
+            .filter_map(get)
+            .flatten()
+            .map(f64::abs)
+            .filter(|x| x.is_finite())
+            .fold(0.0, f64::max);
+        let bound = abs + rel * scale;
+        let mut first: BTreeMap<ContactKey, usize> = BTreeMap::new();
+        for row in rows.clone() {
+            let (Some(ma), Some(mb)) = (a.get(&row), b.get(&row)) else {
+                continue;
+            };
+            for key in ma.keys().chain(mb.keys()) {
+                if first.contains_key(key) {
+                    continue;
+                }
+                let (ca, cb) = (ma.get(key).unwrap_or(&zero), mb.get(key).unwrap_or(&zero));
+                let (x, y) = match (get(ca), get(cb)) {
+                    (Some(x), Some(y)) => (x, y),
+                    // Absent on one side: zero there, for the quantities the other writes.
+                    (Some(x), None) if !mb.contains_key(key) => (x, [0.0; 3]),
+                    (None, Some(y)) if !ma.contains_key(key) => ([0.0; 3], y),
+                    _ => continue,
+                };
+                let d = (0..3).map(|i| (x[i] - y[i]).abs()).fold(0.0, f64::max);
+                if d.is_nan() || d > bound {
+                    first.insert(*key, row);
+                }
+            }
+        }
+        out.extend(first.into_iter().map(|(k, row)| (row, rank, k, name)));
+    }
+    out.sort_by_key(|x| (x.0, x.1, x.2));
+    out.into_iter().map(|(row, _, k, n)| (row, k, n)).collect()
+}
+
+/// The contact's state on both sides at `rows`.
+fn contact_table(
+    setup: &Setup,
+    (la, lb): (&Log, &Log),
+    names: (&str, &str),
+    key: &ContactKey,
+    rows: &[usize],
+) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "  {:<20} {:>5} {:>24} {:>24} {:>11} {:>11}",
+        "quantity", "step", names.0, names.1, "|Δ|", "rel Δ"
+    );
+    let _ = setup;
+    for &r in rows {
+        let get = |l: &Log| l.get(&r).and_then(|m| m.get(key)).copied();
+        let (ca, cb) = (get(la), get(lb));
+        if ca.is_none() && cb.is_none() {
+            let _ = writeln!(s, "  (no contact on either side at step {r})");
+            continue;
+        }
+        let cells = |c: Option<Cq>| -> Vec<Option<f64>> {
+            match c {
+                None => vec![Some(0.0); 8],
+                Some(c) => {
+                    let mut v = vec![Some(c.delta), Some(c.fn_)];
+                    v.extend(c.ft.iter().map(|x| Some(*x)));
+                    match c.spring {
+                        Some(sp) => v.extend(sp.iter().map(|x| Some(*x))),
+                        None => v.extend([None, None, None]),
+                    }
+                    v
+                }
+            }
+        };
+        let labels = [
+            "overlap",
+            "normal force",
+            "tangential x",
+            "tangential y",
+            "tangential z",
+            "spring x",
+            "spring y",
+            "spring z",
+        ];
+        for (k, (x, y)) in cells(ca).into_iter().zip(cells(cb)).enumerate() {
+            let (Some(x), Some(y)) = (x, y) else { continue };
+            if x == 0.0 && y == 0.0 {
+                continue;
+            }
+            let d = (x - y).abs();
+            let m = x.abs().max(y.abs());
+            let _ = writeln!(
+                s,
+                "  {:<20} {:>5} {:>24.16e} {:>24.16e} {:>11.3e} {:>11.3e}",
+                labels[k],
+                r,
+                x,
+                y,
+                d,
+                if m > 0.0 { d / m } else { 0.0 }
+            );
+        }
+        for (side, c) in [(names.0, ca), (names.1, cb)] {
+            if c.is_none() {
+                let _ = writeln!(s, "  ({side} has no such contact at step {r}: zero above)");
+            }
+        }
+    }
+    s
+}
+
+fn core_under(setup: &Setup, c: Set) -> Result<Trace> {
+    Ok(run_core(&c.apply(setup), &quiet_core())?.0)
 }
 
 /// The rows of the window, by the time column.
@@ -342,37 +723,78 @@ fn max_rel(a: &Trace, b: &Trace, upto: usize) -> f64 {
 }
 
 /// `switch(a, b)`: set `a` with one option taken from set `b`.
-type Switch = fn(&Conventions, &Conventions) -> Conventions;
+type Switch = fn(&Set, &Set) -> Set;
 
-/// Each convention option: its name, and how to switch it alone.
-fn options() -> [(&'static str, Switch); 5] {
+/// Each option: its name, and how to switch it alone. The five conventions, then the clamp.
+fn options() -> [(&'static str, Switch); 6] {
+    fn conv(a: &Set, c: Conventions) -> Set {
+        Set {
+            conventions: c,
+            ..*a
+        }
+    }
     [
-        ("tangential_history", |a, b| Conventions {
-            tangential_history: b.tangential_history,
-            ..*a
+        ("tangential_history", |a, b| {
+            conv(
+                a,
+                Conventions {
+                    tangential_history: b.conventions.tangential_history,
+                    ..a.conventions
+                },
+            )
         }),
-        ("wall_torque_arm", |a, b| Conventions {
-            wall_torque_arm: b.wall_torque_arm,
-            ..*a
+        ("wall_torque_arm", |a, b| {
+            conv(
+                a,
+                Conventions {
+                    wall_torque_arm: b.conventions.wall_torque_arm,
+                    ..a.conventions
+                },
+            )
         }),
-        ("history_at_step0", |a, b| Conventions {
-            history_at_step0: b.history_at_step0,
-            ..*a
+        ("history_at_step0", |a, b| {
+            conv(
+                a,
+                Conventions {
+                    history_at_step0: b.conventions.history_at_step0,
+                    ..a.conventions
+                },
+            )
         }),
-        ("rolling_history", |a, b| Conventions {
-            rolling_history: b.rolling_history,
-            ..*a
+        ("rolling_history", |a, b| {
+            conv(
+                a,
+                Conventions {
+                    rolling_history: b.conventions.rolling_history,
+                    ..a.conventions
+                },
+            )
         }),
-        ("wall_rolling_spin", |a, b| Conventions {
-            wall_rolling_spin: b.wall_rolling_spin,
+        ("wall_rolling_spin", |a, b| {
+            conv(
+                a,
+                Conventions {
+                    wall_rolling_spin: b.conventions.wall_rolling_spin,
+                    ..a.conventions
+                },
+            )
+        }),
+        ("no_tension", |a, b| Set {
+            no_tension: b.no_tension,
             ..*a
         }),
     ]
 }
 
-/// An option's value as the scene file writes it.
-fn spelled(c: &Conventions, option: &str) -> String {
-    let v = serde_json::to_value(c).unwrap_or_default();
+/// An option's value as the scene file writes it (`no_tension` as the rules' own key).
+fn spelled(c: &Set, option: &str) -> String {
+    if option == "no_tension" {
+        return match c.no_tension {
+            Some(v) => v.to_string(),
+            None => "\"per rule\"".into(),
+        };
+    }
+    let v = serde_json::to_value(c.conventions).unwrap_or_default();
     v.get(option)
         .and_then(|x| x.as_str())
         .map(|s| format!("\"{s}\""))
@@ -409,8 +831,8 @@ fn row_table(a: &Trace, b: &Trace, names: (&str, &str), body: &str, rows: &[usiz
 /// Runs the diff and writes `DIR/diff.txt` (and the reduced scene).
 pub fn diff(setup: &Setup, a: Side, b: Side, opts: &Options) -> Result<Outcome> {
     let prepared = prepare(setup, opts.window)?;
-    let ta = obtain(&prepared, a, opts.timeout)?;
-    let tb = obtain(&prepared, b, opts.timeout)?;
+    let (ta, la) = obtain(&prepared, a, opts)?;
+    let (tb, lb) = obtain(&prepared, b, opts)?;
     // The engines' traces come checked (declared columns, finite, complete: see
     // crate::integrity); a non-finite value left in either parts the two at its row.
     let mut r = String::new();
@@ -426,6 +848,16 @@ pub fn diff(setup: &Setup, a: Side, b: Side, opts: &Options) -> Result<Outcome> 
             "agree: every quantity of every sphere within the bound over the window (largest \
              relative difference {:.3e})",
             max_rel(&ta, &tb, usize::MAX)
+        );
+        // Bodies agree: the contacts are reported, and the exit status stays the bodies'.
+        let _ = contacts_section(
+            &prepared,
+            (a, b),
+            (la.as_ref(), lb.as_ref()),
+            &ta,
+            None,
+            opts,
+            &mut r,
         );
         return finish(
             opts,
@@ -465,9 +897,33 @@ pub fn diff(setup: &Setup, a: Side, b: Side, opts: &Options) -> Result<Outcome> 
         &format!("{body}."),
         &rows,
     ));
-    let plots = plots(&ta, &tb, &p, opts);
+    let first_contact = contacts_section(
+        &prepared,
+        (a, b),
+        (la.as_ref(), lb.as_ref()),
+        &ta,
+        Some(&p),
+        opts,
+        &mut r,
+    );
+    let mut plots = plots(&ta, &tb, &p, opts);
+    if let (Some(c), Some(la), Some(lb)) = (first_contact, la.as_ref(), lb.as_ref()) {
+        plots.extend(contact_plots(
+            &prepared,
+            (la, lb),
+            c,
+            ta.get("t").unwrap_or(&[]),
+            opts,
+        ));
+    }
     let explained_by = explain(&prepared, a, b, (&ta, &tb), &p, opts, &mut r)?;
-    if opts.reduce {
+    if opts.reduce && !setup.stages.is_empty() {
+        let _ = writeln!(
+            r,
+            "reduced scene: not written for a staged scene (a scene file cannot start its walls \
+             where the servo has moved them, nor mid-stage)"
+        );
+    } else if opts.reduce {
         reduce(
             setup,
             &prepared,
@@ -492,6 +948,215 @@ pub fn diff(setup: &Setup, a: Side, b: Side, opts: &Options) -> Result<Outcome> 
             report: r,
         },
     )
+}
+
+/// The sides' own contacts (the core's probes, the engines' per-contact output): which
+/// contact quantity parts first, the chain, and that contact on both sides at the step before
+/// and the step of the first contact parting.
+fn contacts_section(
+    setup: &Setup,
+    (a, b): (Side, Side),
+    (la, lb): (Option<&Log>, Option<&Log>),
+    ta: &Trace,
+    p: Option<&Parting>,
+    opts: &Options,
+    r: &mut String,
+) -> Option<(ContactKey, usize)> {
+    let (Some(la), Some(lb)) = (la, lb) else {
+        let missing = if la.is_none() { a } else { b };
+        let _ = writeln!(
+            r,
+            "contacts: {missing} writes no per-contact output diff reads (YADE's interactions \
+             are not read yet); the contact chain below is the core's reproduction only"
+        );
+        return None;
+    };
+    let t = ta.get("t").unwrap_or(&[]);
+    let (lo, hi) = window_rows(t, opts.window);
+    let parts = contact_partings(la, lb, opts.rel, opts.abs, lo..hi);
+    let Some((row, key, q)) = parts.first().copied() else {
+        let _ = writeln!(
+            r,
+            "contacts (each side's own output): every contact within the bound over the window \
+             ({} contact-steps on {a}, {} on {b}){}",
+            la.range(lo..hi).map(|(_, m)| m.len()).sum::<usize>(),
+            lb.range(lo..hi).map(|(_, m)| m.len()).sum::<usize>(),
+            p.map_or(String::new(), |p| format!(
+                ", though the bodies part at step {}",
+                p.row
+            ))
+        );
+        return None;
+    };
+    let _ = writeln!(
+        r,
+        "contacts (each side's own output): `{}` {q} parts first, at step {row}{}",
+        key_name(setup, &key),
+        if p.is_none() {
+            " (the bodies agree within the bound: the exit status is the bodies')"
+        } else {
+            ""
+        }
+    );
+    let chain: Vec<String> = parts
+        .iter()
+        .take(10)
+        .map(|(k, c, q)| format!("{} {q} (step {k})", key_name(setup, c)))
+        .collect();
+    let _ = writeln!(
+        r,
+        "contact chain (the sides' own contacts): {}",
+        chain.join(" → ")
+    );
+    let rows: Vec<usize> = [row.saturating_sub(1), row]
+        .into_iter()
+        .collect::<std::collections::BTreeSet<_>>()
+        .into_iter()
+        .collect();
+    let _ = writeln!(
+        r,
+        "contact `{}` at the step before and the step it parts (forces and spring on `{}`):",
+        key_name(setup, &key),
+        match key {
+            ContactKey::Pair(_, j) => sphere_name(setup, j),
+            ContactKey::Wall { sphere, .. } => sphere_name(setup, sphere),
+        }
+    );
+    r.push_str(&contact_table(
+        setup,
+        (la, lb),
+        (&a.to_string(), &b.to_string()),
+        &key,
+        &rows,
+    ));
+    if q == "tangential spring" {
+        carried_history(setup, (a, b), (la, lb), ta, key, row, r);
+    }
+    Some((key, row))
+}
+
+/// |Δ| against time of each compared quantity of the first contact to part, the bound and its
+/// parting marked (the largest component's |Δ| for the vectors).
+fn contact_plots(
+    setup: &Setup,
+    (la, lb): (&Log, &Log),
+    (key, row): (ContactKey, usize),
+    t: &[f64],
+    opts: &Options,
+) -> Vec<String> {
+    use crate::report::plot;
+    if t.is_empty() {
+        return Vec::new();
+    }
+    let span = (t[0], t[t.len() - 1]);
+    let (lo, hi) = window_rows(t, opts.window);
+    let mut out = Vec::new();
+    for (name, get) in contact_quantities() {
+        let value = |l: &Log, k: usize| l.get(&k).and_then(|m| m.get(&key)).and_then(get);
+        let scale = [la, lb]
+            .iter()
+            .flat_map(|l| l.range(lo..hi))
+            .flat_map(|(_, m)| m.values())
+            .filter_map(get)
+            .flatten()
+            .map(f64::abs)
+            .filter(|x| x.is_finite())
+            .fold(0.0, f64::max);
+        let mut both = false;
+        let d: Vec<f64> = (0..t.len())
+            .map(|k| {
+                let (x, y) = (value(la, k), value(lb, k));
+                both |= x.is_some() && y.is_some();
+                let (x, y) = (x.unwrap_or([0.0; 3]), y.unwrap_or([0.0; 3]));
+                (0..3).map(|i| (x[i] - y[i]).abs()).fold(0.0, f64::max)
+            })
+            .collect();
+        if !both {
+            continue; // a quantity one side does not write for this contact
+        }
+        let bound = opts.abs + opts.rel * scale;
+        out.push(plot::diff(&plot::DiffPlot {
+            title: format!("|Δ| {} {name}", key_name(setup, &key)),
+            y_desc: "|Δ|".into(),
+            curve: plot::Curve {
+                engine: "crossdem".into(),
+                points: plot::downsample(t, &d, 2000),
+            },
+            span,
+            tolerance: vec![(span.0, bound), (span.1, bound)],
+            window: opts.window,
+            first_exceeded: t.get(row).copied(),
+        }));
+    }
+    out
+}
+
+/// A contact that parts on its spring at its first step: does one side's spring equal the
+/// other's plus the spring the same pair had when an earlier contact of theirs ended, turned
+/// into the new tangent plane? Then that side kept the old contact's history across the
+/// separation instead of starting from zero, and the report says so with the numbers.
+fn carried_history(
+    setup: &Setup,
+    (a, b): (Side, Side),
+    (la, lb): (&Log, &Log),
+    ta: &Trace,
+    key: ContactKey,
+    row: usize,
+    r: &mut String,
+) {
+    let at = |l: &Log, k: usize| l.get(&k).and_then(|m| m.get(&key)).copied();
+    if row == 0 || at(la, row - 1).is_some() || at(lb, row - 1).is_some() {
+        return;
+    }
+    let normal = match key {
+        ContactKey::Pair(i, j) => {
+            let p = |s: usize| -> Option<nalgebra::Vector3<f64>> {
+                let n = sphere_name(setup, s);
+                let g = |f: &str| {
+                    ta.get(&format!("{n}.{f}"))
+                        .and_then(|v| v.get(row).copied())
+                };
+                Some(nalgebra::Vector3::new(g("x")?, g("y")?, g("z")?))
+            };
+            match (p(i), p(j)) {
+                (Some(x), Some(y)) => (y - x).normalize(),
+                _ => return,
+            }
+        }
+        ContactKey::Wall { plane, .. } => setup.planes[plane].normal,
+    };
+    for (side, own, other) in [(b, lb, la), (a, la, lb)] {
+        let (Some(now), Some(then)) = (
+            at(own, row).and_then(|c| c.spring),
+            at(other, row).and_then(|c| c.spring),
+        ) else {
+            continue;
+        };
+        let Some((ended, old)) = (0..row - 1)
+            .rev()
+            .find_map(|k| at(own, k).and_then(|c| c.spring).map(|s| (k, s)))
+        else {
+            continue;
+        };
+        let old = nalgebra::Vector3::from(old);
+        let turned = old - normal * old.dot(&normal);
+        let extra = nalgebra::Vector3::from(now) - nalgebra::Vector3::from(then);
+        let off = (extra - turned).norm() / turned.norm().max(f64::MIN_POSITIVE);
+        if turned.norm() > 0.0 && off <= 1e-3 {
+            let _ = writeln!(
+                r,
+                "history carried over: {side}'s spring at step {row} is the other side's plus the \
+                 spring {side} had when the earlier `{}` contact ended (step {ended}, |ξ| = \
+                 {:.4e} m), turned into the new tangent plane, to {off:.1e}: {side} kept that \
+                 history through the separation (steps {}..{}) instead of starting the new \
+                 contact from zero",
+                key_name(setup, &key),
+                old.norm(),
+                ended + 1,
+                row - 1
+            );
+        }
+    }
 }
 
 /// |Δ| against time of the parting body's quantities that part, the parting step marked.
@@ -576,7 +1241,7 @@ fn explain(
     r: &mut String,
 ) -> Result<Option<&'static str>> {
     let (ca, cb) = (follower(prepared, a), follower(prepared, b));
-    let follows = |c: Conventions, side: &Trace| -> Result<(Option<Parting>, Trace)> {
+    let follows = |c: Set, side: &Trace| -> Result<(Option<Parting>, Trace)> {
         let t = core_under(prepared, c)?;
         Ok((first_parting(&t, side, opts.rel, opts.abs, opts.window)?, t))
     };
@@ -640,6 +1305,7 @@ fn explain(
     let explained = match leaves.first() {
         Some((name, at, c, t, toward_b)) if *at <= p.row + 1 => {
             let upto = toward_b.as_ref().map_or(t.len() - 1, |q| q.row);
+            let upto_b = fb.as_ref().map_or(core_b.len() - 1, |q| q.row);
             let _ = writeln!(
                 r,
                 "suggest: {name} = {} reproduces {b} to {:.1e} up to step {upto}{}",
@@ -647,8 +1313,10 @@ fn explain(
                 max_rel(t, tb, upto),
                 if upto + 1 >= t.len() {
                     " (the whole window)".to_string()
+                } else if upto_b > upto {
+                    format!("; the rest of {b}'s conventions carries it to step {upto_b}")
                 } else {
-                    format!("; the rest of {b}'s conventions carries it further")
+                    format!("; {b}'s whole set goes no further (step {upto_b})")
                 }
             );
             // The same two core runs, contact by contact: which contact quantity led.
@@ -671,7 +1339,6 @@ fn explain(
                     text.join(" → ")
                 );
             }
-            let upto_b = fb.as_ref().map_or(core_b.len() - 1, |q| q.row);
             let _ = writeln!(
                 r,
                 "suggest: {b}'s whole set ({}) reproduces {b} to {:.1e} up to step {upto_b}",
@@ -697,15 +1364,26 @@ fn explain(
 type ContactSeries = BTreeMap<(String, String), Vec<(usize, ContactProbe)>>;
 
 /// Each contact's probes over the first `steps` steps of the core under `c`.
-fn contact_series(setup: &Setup, c: Conventions, steps: usize) -> Result<ContactSeries> {
-    let mut s = setup.clone();
-    s.conventions = c;
+fn contact_series(setup: &Setup, c: Set, steps: usize) -> Result<ContactSeries> {
+    use crate::dem::specimen;
+    let s = c.apply(setup);
     let mut w = World::new(&s)?;
+    // A staged scene's walls move by the servo and the stages, as in `run_core`: the controller
+    // reads the state of each step (every step is an output row of a prepared scene).
+    let solid = specimen::solid_volume(&s);
+    let mut ctl = specimen::Controller::new(&s, &w);
+    let mut drive = |w: &mut World| {
+        if let (Some(c), Some(sp)) = (ctl.as_mut(), s.specimen.as_ref()) {
+            let m = specimen::measure(w, sp, solid);
+            c.update(&s, w, Some(m.mean_speed));
+        }
+    };
     let mut out: BTreeMap<_, Vec<_>> = BTreeMap::new();
     for step in 0..=steps {
         if step > 0 {
             w.step()?;
         }
+        drive(&mut w);
         for p in w.probe() {
             out.entry((p.a.describe(setup), p.b.describe(setup)))
                 .or_default()
@@ -762,7 +1440,7 @@ fn contact_chain(
     chain.into_iter().map(|(k, _, c, q)| (k, c, q)).collect()
 }
 
-fn describe(c: &Conventions) -> String {
+fn describe(c: &Set) -> String {
     options()
         .iter()
         .map(|(n, _)| format!("{n} = {}", spelled(c, n)))

@@ -264,11 +264,12 @@ enum Command {
     /// option explains it; writes DIR/diff.txt and DIR/reduced.toml (the spheres one step
     /// before the parting, diffed again). Exit 0 when they agree, 1 when they part, 2 on error.
     Diff {
-        /// Case name or path to a .toml scene (at most 64 spheres, unstaged).
+        /// Case name or path to a .toml scene (at most 64 spheres).
         case: String,
-        /// Side A: crossdem, crossdem@yade, crossdem@liggghts, yade, liggghts.
+        /// Side A: crossdem, crossdem@yade, crossdem@liggghts, yade, liggghts; `SIDE:unclamped`
+        /// runs it with every rule's no-tension clamp off.
         a: String,
-        /// Side B: crossdem, crossdem@yade, crossdem@liggghts, yade, liggghts.
+        /// Side B: as side A.
         b: String,
         /// Relative bound, of each quantity's largest |value| over the window.
         #[arg(long, default_value_t = 1e-12)]
@@ -285,6 +286,9 @@ enum Command {
         /// Kill an external engine run after this many seconds.
         #[arg(long, default_value_t = 600.0)]
         timeout: f64,
+        /// Keep the engines' work directories (scripts, decks, contact dumps) and say where.
+        #[arg(long)]
+        keep: bool,
     },
     /// Run one case on a dt ladder in each engine and core variant: every summary metric's
     /// error against the best reference, the fitted order of convergence, and each run's cost.
@@ -759,6 +763,7 @@ fn run_cli(cli: Cli) -> Result<ExitCode, Error> {
             window,
             out,
             timeout,
+            keep,
         } => {
             use crossdem::diff;
             let (a, b): (diff::Side, diff::Side) = (a.parse()?, b.parse()?);
@@ -778,6 +783,7 @@ fn run_cli(cli: Cli) -> Result<ExitCode, Error> {
                 out: out.unwrap_or_else(|| diff::default_out(&case)),
                 timeout: timeout_arg("--timeout", timeout)?,
                 reduce: true,
+                keep,
             };
             let o = diff::diff(&setup, a, b, &opts)?;
             out!("{}", o.report);

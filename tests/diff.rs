@@ -108,6 +108,214 @@ fn core_and_liggghts_agree_on_the_damped_drop() {
     assert!(text.contains("agree:"), "{text}");
 }
 
+/// The clamp as a diff option: the LIGGGHTS deck with every rule's clamp off (`limitForce
+/// off`) against the core with it on, on the damped drop, where the dashpot pulls at the end of
+/// the first bounce (measured: they agree to round-off until step 2626, where the clamped core
+/// has f_n = 0 and the deck −45 N). Diff must part there, on the contact force, and name the
+/// clamp; switching `no_tension` alone makes the core follow the deck to round-off.
+#[test]
+fn unclamped_deck_against_the_clamped_core_names_the_clamp() {
+    if !common::have("liggghts", "diff drop-damped crossdem liggghts:unclamped") {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let (code, text) = diff(
+        &[
+            "drop-damped",
+            "crossdem",
+            "liggghts:unclamped",
+            "--rel",
+            "1e-9",
+            "--window",
+            "0,0.3",
+        ],
+        dir.path(),
+    );
+    assert_eq!(code, 1, "{text}");
+    assert!(text.contains("part at step 2626 "), "{text}");
+    assert!(text.contains("`ball.fz` first"), "{text}");
+    assert!(
+        text.contains("suggest: no_tension = false reproduces liggghts:unclamped to"),
+        "{text}"
+    );
+    assert!(text.contains("(the whole window)"), "{text}");
+    // The clamp acts on the normal force, which leads the contact chain at that step.
+    assert!(text.contains("(`ball`) normal force (step 2626)"), "{text}");
+    // The unclamped side runs only where the engine can: YADE's ViscEl law always clamps.
+    if common::have("yade", "diff drop-damped crossdem yade:unclamped") {
+        let (code, text) = diff(
+            &[
+                "drop-damped",
+                "crossdem",
+                "yade:unclamped",
+                "--window",
+                "0,0.3",
+            ],
+            dir.path(),
+        );
+        assert_eq!(code, 2, "{text}");
+        assert!(text.contains("always clamps"), "{text}");
+    }
+}
+
+fn staged_scene() -> String {
+    concat!(env!("CARGO_MANIFEST_DIR"), "/tests/scenes/staged.toml").to_string()
+}
+
+/// The 27-sphere staged specimen (servo-driven walls) through diff, every step over the first
+/// 0.04 s: the core under LIGGGHTS' conventions follows LIGGGHTS to round-off until step 295,
+/// where they part on two spheres at once with no convention option to explain it (the
+/// frictional event that moves with LIGGGHTS' neighbour skin): a new finding, which the sides'
+/// own contacts trace to a tangential history LIGGGHTS carried across a separation. YADE and LIGGGHTS
+/// part earlier, at step 111, on the tangential history.
+#[test]
+fn staged_specimen_parts_at_liggghts_step_295_unexplained() {
+    if !common::have("liggghts", "diff staged crossdem@liggghts liggghts") {
+        return;
+    }
+    let scene = staged_scene();
+    let dir = tempfile::tempdir().unwrap();
+    let (code, text) = diff(
+        &[
+            &scene,
+            "crossdem@liggghts",
+            "liggghts",
+            "--rel",
+            "1e-9",
+            "--window",
+            "0,0.04",
+        ],
+        dir.path(),
+    );
+    assert_eq!(code, 1, "{text}");
+    assert!(text.contains("part at step 295 "), "{text}");
+    assert!(text.contains("`sphere20.fx` first"), "{text}");
+    assert!(text.contains("a new finding"), "{text}");
+    assert!(!text.contains("suggest:"), "{text}");
+    // LIGGGHTS' own contacts (pair/gran/local) against the core's: the contact that starts at
+    // step 295 between sphere11 and sphere20 has the same overlap on both sides and a different
+    // first spring increment.
+    assert!(
+        text.contains("`sphere11–sphere20` tangential spring parts first, at step 295"),
+        "{text}"
+    );
+    assert!(
+        text.contains("(no contact on either side at step 294)"),
+        "{text}"
+    );
+    // The cause: LIGGGHTS' first spring of the new contact is the core's plus the spring of the
+    // pair's previous contact (last touching at step 281), turned into the new tangent plane.
+    assert!(
+        text.contains(
+            "history carried over: liggghts's spring at step 295 is the other side's plus the \
+             spring liggghts had when the earlier `sphere11–sphere20` contact ended (step 281"
+        ),
+        "{text}"
+    );
+    assert!(
+        text.contains("reduced scene: not written for a staged scene"),
+        "{text}"
+    );
+    let html = std::fs::read_to_string(dir.path().join("diff.html")).unwrap();
+    assert!(
+        html.contains("|Δ| sphere11–sphere20 tangential spring"),
+        "the first contact's plots are in the report"
+    );
+    if !common::have("yade", "diff staged yade liggghts") {
+        return;
+    }
+    let (code, text) = diff(
+        &[
+            &scene, "yade", "liggghts", "--rel", "1e-9", "--window", "0,0.04",
+        ],
+        dir.path(),
+    );
+    assert_eq!(code, 1, "{text}");
+    assert!(text.contains("part at step 111 "), "{text}");
+    assert!(
+        text.contains("suggest: tangential_history = \"project\" reproduces liggghts to"),
+        "{text}"
+    );
+    assert!(text.contains("up to step 295"), "{text}");
+    // The core under YADE's set follows YADE over the whole window.
+    let (code, text) = diff(
+        &[
+            &scene,
+            "crossdem@yade",
+            "yade",
+            "--rel",
+            "1e-9",
+            "--window",
+            "0,0.04",
+        ],
+        dir.path(),
+    );
+    assert_eq!(code, 0, "{text}");
+}
+
+/// LIGGGHTS' own per-contact output, read back and matched by body identity, agrees with the
+/// core's contacts where the bodies agree: the oblique impact's sphere pair (overlap and
+/// tangential spring every step) and the damped drop's primitive wall (overlap).
+#[test]
+fn liggghts_contacts_agree_with_the_cores() {
+    if !common::have("liggghts", "diff contacts crossdem@liggghts liggghts") {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    for (case, window) in [("oblique-stick", "0,0.04"), ("drop-damped", "0,0.3")] {
+        let (code, text) = diff(
+            &[
+                case,
+                "crossdem@liggghts",
+                "liggghts",
+                "--rel",
+                "1e-9",
+                "--window",
+                window,
+            ],
+            dir.path(),
+        );
+        assert_eq!(code, 0, "{text}");
+        assert!(
+            text.contains("contacts (each side's own output): every contact within the bound"),
+            "{text}"
+        );
+        assert!(!text.contains("(0 contact-steps"), "{text}");
+    }
+}
+
+/// YADE's own interactions (the diff-mode recorder's `O.interactions`), matched by body
+/// identity, agree with the core's under YADE's conventions: the oblique impact's pair and the
+/// staged specimen's spheres and walls, every step.
+#[test]
+fn yade_interactions_agree_with_the_cores() {
+    if !common::have("yade", "diff contacts crossdem@yade yade") {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let staged = staged_scene();
+    for (case, window) in [("oblique-stick", "0,0.04"), (staged.as_str(), "0,0.04")] {
+        let (code, text) = diff(
+            &[
+                case,
+                "crossdem@yade",
+                "yade",
+                "--rel",
+                "1e-9",
+                "--window",
+                window,
+            ],
+            dir.path(),
+        );
+        assert_eq!(code, 0, "{text}");
+        assert!(
+            text.contains("contacts (each side's own output): every contact within the bound"),
+            "{text}"
+        );
+        assert!(!text.contains("(0 contact-steps"), "{text}");
+    }
+}
+
 /// Bad sides and oversized scenes are refused with exit 2, naming what is allowed.
 #[test]
 fn refusals_name_what_is_allowed() {
@@ -115,6 +323,10 @@ fn refusals_name_what_is_allowed() {
     let (code, text) = diff(&["drop-damped", "crossdem", "lammps"], dir.path());
     assert_eq!(code, 2, "{text}");
     assert!(text.contains("crossdem@yade"), "{text}");
+    assert!(text.contains(":unclamped"), "{text}");
+    let (code, text) = diff(&["drop-damped", "crossdem", "liggghts:clamped"], dir.path());
+    assert_eq!(code, 2, "{text}");
+    assert!(text.contains("unknown side"), "{text}");
     let (code, text) = diff(&["lattice", "crossdem", "crossdem@yade"], dir.path());
     assert_eq!(code, 2, "{text}");
     assert!(text.contains("at most 64"), "{text}");

@@ -289,8 +289,23 @@ pub fn render(setup: &Setup, plan: &Plan, model: &str, out: &mut String) {
     // they looked up at the first set-up (the `run … pre no` chunks do not look again).
     let stages: Vec<String> = (0..=setup.stages.len()).map(|k| k.to_string()).collect();
     line!("variable        stage index {}", stages.join(" "));
+    // Tracked fields (only `crossdem diff` tracks spheres of a staged scene): column → formula.
+    let tracked: Vec<(String, String)> = setup
+        .track
+        .iter()
+        .flat_map(|t| {
+            t.fields.iter().map(move |f| {
+                (
+                    format!("{}.{}", t.name, f.name()),
+                    super::deck::tracked(setup, t.body, *f),
+                )
+            })
+        })
+        .collect();
     for (c, (name, _)) in plan.columns.iter().enumerate() {
-        let f = if let Some(p) = setup
+        let f = if let Some((_, f)) = tracked.iter().find(|t| t.0 == *name) {
+            f.clone()
+        } else if let Some(p) = setup
             .planes
             .iter()
             .position(|p| *name == format!("{}.fn", p.name))
@@ -385,6 +400,10 @@ pub fn render(setup: &Setup, plan: &Plan, model: &str, out: &mut String) {
     line!("variable        hnow equal {}", x.extent(2));
     line!("variable        stepnow equal step");
     line!("");
+    if plan.contacts {
+        line!("compute         pgl all pair/gran/local id force_normal force_tangential history delta");
+        out.push_str(&super::deck::contact_output(plan, true, true));
+    }
     line!("# step 0: set-up and its thermo row");
     line!("run             0 post no");
     let every = plan.every as u64;

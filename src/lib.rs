@@ -13,6 +13,7 @@ pub mod compare;
 pub mod converge;
 pub mod dem;
 pub mod diff;
+pub mod engine;
 pub mod error;
 pub mod guards;
 pub mod integrity;

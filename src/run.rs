@@ -4,6 +4,8 @@ use crate::analytic::drop::{DropParams, DropSolution};
 use crate::dem::model::Damping;
 use crate::dem::{specimen, Energy, World};
 use crate::error::{Error, Result};
+pub use crate::scene::columns::columns;
+use crate::scene::columns::EnergyColumns;
 use crate::scene::{Field, Setup};
 use crate::summary::{summarize, RunInfo, Summary, SCHEMA};
 use crate::trace::{write_atomic, Recorder, Trace};
@@ -51,55 +53,8 @@ pub struct RunOptions {
     pub limits: crate::resources::Limits,
 }
 
-/// Which slots exist anywhere in the scene decides which energy columns the trace has: a slot
-/// that no rule uses adds no column.
-struct EnergyColumns {
-    damping: bool,
-    tangential: bool,
-    tangential_dashpot: bool,
-    rolling: bool,
-    walls: bool,
-}
-
+/// The energy columns' values, in [`EnergyColumns::names`]' order.
 impl EnergyColumns {
-    fn of(setup: &Setup) -> EnergyColumns {
-        let r = &setup.rules;
-        EnergyColumns {
-            damping: r.iter().any(|r| r.damping != Damping::None),
-            tangential: r.iter().any(|r| r.tangential.is_some()),
-            tangential_dashpot: r.iter().any(|r| r.tangential.is_some_and(|t| t.cs > 0.0)),
-            rolling: r.iter().any(|r| r.rolling.is_some()),
-            walls: !setup.stages.is_empty(),
-        }
-    }
-
-    fn names(&self) -> Vec<&'static str> {
-        let mut v = vec!["e_kin_trans", "e_kin_rot", "e_pot", "e_el_normal"];
-        if self.tangential {
-            v.push("e_el_tangential");
-        }
-        if self.rolling {
-            v.push("e_el_rolling");
-        }
-        if self.damping {
-            v.push("e_diss_normal");
-        }
-        if self.tangential_dashpot {
-            v.push("e_diss_tangential_dashpot");
-        }
-        if self.tangential {
-            v.push("e_diss_tangential_slip");
-        }
-        if self.rolling {
-            v.push("e_diss_rolling");
-        }
-        if self.walls {
-            v.push("e_wall_work");
-        }
-        v.push("e_total");
-        v
-    }
-
     fn values(&self, e: &Energy) -> Vec<f64> {
         self.names()
             .iter()
@@ -120,31 +75,6 @@ impl EnergyColumns {
             })
             .collect()
     }
-}
-
-/// The trace columns of a scene, shared by every engine that runs it.
-pub fn columns(setup: &Setup) -> Vec<(String, String)> {
-    let mut c = vec![("t".to_string(), "s".to_string())];
-    for t in &setup.track {
-        for f in &t.fields {
-            c.push((format!("{}.{}", t.name, f.name()), f.unit().to_string()));
-        }
-    }
-    for p in &setup.planes {
-        c.push((format!("{}.fn", p.name), "N".into()));
-    }
-    c.push(("contacts".into(), "-".into()));
-    if setup.specimen.is_some() {
-        c.extend(
-            SPECIMEN_COLUMNS
-                .iter()
-                .map(|(n, u)| (n.to_string(), u.to_string())),
-        );
-    }
-    for n in EnergyColumns::of(setup).names() {
-        c.push((n.into(), "J".into()));
-    }
-    c
 }
 
 /// What running `setup` will cost ([`crate::resources`]): its spheres, up to
@@ -187,27 +117,6 @@ pub fn check_resources(
         })?;
     Ok(e)
 }
-
-/// The specimen's columns (a scene with a `[specimen]`): wall stresses per axis (mean of the two
-/// walls, compression positive), σ1 = σ_zz (axial), σ3 = σ_xx (lateral), their ratio, ε11, the
-/// box, void ratio, mean speed, coordination, the Love–Weber diagonal and the stage index.
-const SPECIMEN_COLUMNS: &[(&str, &str)] = &[
-    ("sigma_xx", "Pa"),
-    ("sigma_yy", "Pa"),
-    ("sigma_zz", "Pa"),
-    ("stress_ratio", "-"),
-    ("eps11", "-"),
-    ("box_x", "m"),
-    ("box_y", "m"),
-    ("box_z", "m"),
-    ("void_ratio", "-"),
-    ("mean_speed", "m/s"),
-    ("coordination", "-"),
-    ("lw_xx", "Pa"),
-    ("lw_yy", "Pa"),
-    ("lw_zz", "Pa"),
-    ("stage", "-"),
-];
 
 fn field_value(w: &World, body: usize, f: Field) -> f64 {
     use Field::*;

@@ -506,3 +506,49 @@ pub fn fitted_order(dts: &[f64], errors: &[f64]) -> f64 {
         .sum::<f64>()
         / xs.iter().map(|x| (x - mx).powi(2)).sum::<f64>()
 }
+
+#[cfg(test)]
+mod names {
+    use crate::scene::tolerance::metric_names;
+    use std::collections::{BTreeMap, BTreeSet};
+
+    /// Validation refuses a tolerance on a metric [`metric_names`] does not list, so the list
+    /// must be what [`super::summarize`] writes: held here to every stored reference's summary
+    /// (each summary kind has some), both ways.
+    #[test]
+    fn metric_names_are_what_summarize_writes() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("reference");
+        let mut seen: BTreeMap<String, (BTreeSet<String>, Vec<String>)> = BTreeMap::new();
+        for case in std::fs::read_dir(&root).unwrap() {
+            let case = case.unwrap().path();
+            let name = case.file_name().unwrap().to_str().unwrap().to_string();
+            let setup = crate::cases::load(&name).unwrap();
+            let names = metric_names(setup.summary.as_ref());
+            let kind = serde_json::to_value(&setup.summary).unwrap()["kind"].to_string();
+            for engine in std::fs::read_dir(&case).unwrap() {
+                let p = engine.unwrap().path().join("summary.json");
+                let s: super::Summary =
+                    serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap();
+                for k in s.metrics.keys() {
+                    assert!(names.contains(k), "{}: `{k}` is not listed", p.display());
+                }
+                let e = seen
+                    .entry(kind.clone())
+                    .or_insert((BTreeSet::new(), names.clone()));
+                e.0.extend(s.metrics.keys().cloned());
+            }
+        }
+        // The engines' traces have no Love–Weber columns and not every energy column: only
+        // the core's summaries have these two.
+        let core_only = ["love_weber_dev_consolidated", "energy_max_rel_dev"];
+        for (kind, (keys, names)) in &seen {
+            for n in names.iter().filter(|n| !core_only.contains(&n.as_str())) {
+                assert!(
+                    keys.contains(n),
+                    "{kind}: `{n}` is listed but never written"
+                );
+            }
+        }
+        assert!(seen.len() >= 6, "kinds covered: {:?}", seen.keys());
+    }
+}

@@ -230,6 +230,26 @@ fn errors_exit_2_with_a_message_naming_what_is_wrong() {
     assert!(t.contains("bad.toml") && t.contains("bogus"), "{t}");
 }
 
+/// A misspelt quantity in a tolerance used to pass `check` and fail `verify` with
+/// `value None, reference None`; `check` now refuses it, naming the file, the field and the
+/// columns the scene's trace has.
+#[test]
+fn check_refuses_a_misspelt_quantity_with_the_known_names() {
+    let bad = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/bad_scenes/tolerance-unknown-quantity.toml");
+    let o = crossdem(&["check", bad.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let t = text(&o);
+    for want in [
+        "tolerance-unknown-quantity.toml",
+        "field `tolerances[0].quantity`",
+        "unknown quantity `ball.zz`",
+        "`ball.z`, `ball.vz`, `floor.fn`",
+    ] {
+        assert!(t.contains(want), "no `{want}` in:\n{t}");
+    }
+}
+
 #[test]
 fn an_unwritable_output_is_an_error_and_leaves_nothing_half_written() {
     let dir = tempfile::tempdir().unwrap();

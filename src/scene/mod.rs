@@ -2,10 +2,12 @@
 //! engine consumes. Validation happens before any step runs; each error names the file, the
 //! field (a dotted path as in the TOML) and the allowed range.
 
+pub mod columns;
 pub mod format;
 mod grid;
 mod strict;
 mod text;
+pub mod tolerance;
 mod validate;
 
 pub use format::{
@@ -14,6 +16,7 @@ pub use format::{
 };
 pub use grid::SplitMix64;
 pub use text::{check_name, shown, Num, NAME_PATTERN};
+pub use tolerance::{Criterion, Subject, Tolerance};
 pub use validate::{
     Material, Plane, ResolvedSummary, Setup, Specimen, Sphere, Stage, Track, WallControl,
     CRITICAL_STEP_SAFETY_NOTE,

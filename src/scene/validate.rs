@@ -4,6 +4,7 @@ use super::format::*;
 use super::format::{ServoSpec, UntilSpec};
 use super::grid;
 use super::text::{check_name, shown, Num};
+use super::tolerance::{self, Ensemble, Tolerance};
 use crate::dem::model::{ContactRule, Damping, Rolling, Tangential};
 use crate::error::SceneError;
 use crate::stability::{PairClass, Stability};
@@ -31,17 +32,6 @@ pub const MAX_PLANES: usize = 1000;
 
 /// Most names a message lists (the defined materials after an unknown one).
 const MAX_LISTED: usize = 8;
-
-/// Engines a tolerance may compare against. `crossdem@ENGINE` is the core run under that
-/// engine's conventions (`adapters::conventions_of`).
-pub const KNOWN_ENGINES: &[&str] = &[
-    "analytic",
-    "crossdem",
-    "crossdem@yade",
-    "crossdem@liggghts",
-    "yade",
-    "liggghts",
-];
 
 #[derive(Debug, Clone)]
 pub struct Material {
@@ -153,7 +143,11 @@ pub struct Setup {
     pub stages: Vec<Stage>,
     /// The run-time guards' thresholds (`[checks]`), the same for every engine.
     pub guards: crate::guards::Thresholds,
-    /// The scene as parsed, for generators that want the original wording.
+    /// The `[[tolerances]]`, resolved: what `verify` checks.
+    pub tolerances: Vec<Tolerance>,
+    /// The `[ensemble]`, resolved.
+    pub ensemble: Option<Ensemble>,
+    /// The scene as parsed: `converge` and `diff` change a copy and validate it again.
     pub file: SceneFile,
 }
 
@@ -272,17 +266,6 @@ fn check_order(
     }
     if let Some(d) = o.duration {
         c.positive(&format!("{p}.order.duration"), d, "s")?;
-    }
-    if let Some(e) = &o.engine {
-        if !["crossdem", "yade", "liggghts"].contains(&e.as_str()) {
-            return Err(c.err(
-                format!("{p}.order.engine"),
-                format!(
-                    "unknown engine {}; one of crossdem, yade, liggghts",
-                    shown(e)
-                ),
-            ));
-        }
     }
     Ok(())
 }
@@ -1135,23 +1118,11 @@ pub(super) fn validate(
                 "give exactly one of `metric` (a summary value) and `quantity` (a trace column)",
             )),
         }
-        if let Some(of) = &t.of {
-            if of == "analytic" || !KNOWN_ENGINES.contains(&of.as_str()) {
-                return Err(c.err(
-                    format!("{p}.of"),
-                    format!(
-                        "unknown engine {}; one of {}",
-                        shown(of),
-                        KNOWN_ENGINES[1..].join(", ")
-                    ),
-                ));
-            }
-            if t.against.as_deref() == Some("analytic") {
-                return Err(c.err(
-                    format!("{p}.of"),
-                    "comparisons against `analytic` are made for crossdem only",
-                ));
-            }
+        if t.of.is_some() && t.against.as_deref() == Some("analytic") {
+            return Err(c.err(
+                format!("{p}.of"),
+                "comparisons against `analytic` are made for crossdem only",
+            ));
         }
         if let Some(d) = t.growth_decade_s {
             c.positive(&format!("{p}.growth_decade_s"), d, "s")?;
@@ -1187,17 +1158,7 @@ pub(super) fn validate(
         }
         match (&t.against, t.max) {
             (None, Some(_)) => {}
-            (Some(a), None) => {
-                if !KNOWN_ENGINES.contains(&a.as_str()) {
-                    return Err(c.err(
-                        format!("{p}.against"),
-                        format!(
-                            "unknown engine {}; one of {}",
-                            shown(a),
-                            KNOWN_ENGINES.join(", ")
-                        ),
-                    ));
-                }
+            (Some(_), None) => {
                 if t.abs.is_none() && t.rel.is_none() {
                     return Err(c.err(format!("{p}.abs"), "a comparison needs `abs` and/or `rel`"));
                 }
@@ -1406,7 +1367,7 @@ pub(super) fn validate(
         _ => summary,
     };
 
-    Ok(Setup {
+    let mut setup = Setup {
         name: f.name.clone(),
         description: f.description.clone(),
         source: path.to_path_buf(),
@@ -1430,8 +1391,17 @@ pub(super) fn validate(
         servo: f.servo.clone(),
         stages,
         guards,
+        tolerances: Vec::new(),
+        ensemble: None,
         file: f,
-    })
+    };
+    // Last: the names a tolerance may use are the finished scene's metrics and columns.
+    setup.tolerances = tolerance::resolve(&setup.file.tolerances, &setup, path)?;
+    setup.ensemble = match &setup.file.ensemble {
+        Some(en) => Some(tolerance::resolve_ensemble(en, &setup, path)?),
+        None => None,
+    };
+    Ok(setup)
 }
 
 /// The `[checks]` thresholds of the run-time guards, each within the range where it means

@@ -1,0 +1,437 @@
+//! A scene's `[[tolerances]]` and `[ensemble]`, resolved at validation into what `verify`
+//! applies: the subject (a summary metric, or a trace column with its window), the criterion,
+//! the two sides as [`EngineId`]s, whether the disagreement is expected, and why.
+//!
+//! Names are checked here against what the scene's run will produce (its summary kind's
+//! metrics, its trace columns), so that a misspelt name is refused by `crossdem check` with the
+//! names it could have been, instead of failing `verify` with nothing to compare.
+
+use super::columns::columns;
+use super::format::{EnsembleSpec, OrderSpec, ToleranceSpec};
+use super::text::shown;
+use super::{ResolvedSummary, Setup};
+use crate::compare::Bound;
+use crate::engine::{EngineId, External};
+use crate::error::SceneError;
+use std::fmt;
+use std::path::Path;
+
+/// What a tolerance is about.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Subject {
+    /// A summary metric (`restitution_1`).
+    Metric(String),
+    /// A trace column compared row by row, only inside `window` (s) when given.
+    Column {
+        name: String,
+        window: Option<(f64, f64)>,
+    },
+}
+
+/// A convergence ladder: the metric's order fitted over `dts` (`crossdem converge`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Ladder {
+    pub expected: f64,
+    pub within: f64,
+    /// As the scene lists them.
+    pub dts: Vec<f64>,
+    pub phases: usize,
+    pub duration: Option<f64>,
+}
+
+/// What the subject is held to.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Criterion {
+    /// The metric of one side at most this.
+    Max(f64),
+    /// |Δ| between the two sides within the bound (for a column: at every row of the window).
+    Within(Bound),
+    /// The metric's fitted order within `within` of `expected`.
+    Order(Ladder),
+    /// The mean of the metric over an ensemble's seeds against the core's mean, within
+    /// max(t·s_p·√(1/n_a + 1/n_b), `floor_rel`·|core mean|), t the `sigmas`-equivalent
+    /// quantile of Student's t.
+    SeedMeans { sigmas: f64, floor_rel: f64 },
+}
+
+/// One declared check, resolved.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Tolerance {
+    pub subject: Subject,
+    pub criterion: Criterion,
+    /// The side checked: the first of a comparison's pair.
+    pub of: EngineId,
+    /// The side it is compared with; none for a bound on `of` alone and for an order.
+    pub against: Option<EngineId>,
+    /// A listed, explained disagreement: the check holds when the bound is exceeded.
+    pub expected_disagreement: bool,
+    pub reason: String,
+}
+
+impl Tolerance {
+    /// The metric it reads, if it reads one.
+    pub fn metric(&self) -> Option<&str> {
+        match &self.subject {
+            Subject::Metric(m) => Some(m),
+            Subject::Column { .. } => None,
+        }
+    }
+
+    /// The column it compares, with its window, if it compares one.
+    pub fn column(&self) -> Option<(&str, Option<(f64, f64)>)> {
+        match &self.subject {
+            Subject::Column { name, window } => Some((name, *window)),
+            Subject::Metric(_) => None,
+        }
+    }
+
+    /// The bound on |Δ|, for a comparison.
+    pub fn bound(&self) -> Option<&Bound> {
+        match &self.criterion {
+            Criterion::Within(b) => Some(b),
+            _ => None,
+        }
+    }
+
+    /// Every engine it needs.
+    pub fn engines(&self) -> impl Iterator<Item = EngineId> {
+        std::iter::once(self.of).chain(self.against)
+    }
+
+    /// What reports call the subject: the metric, `column [t0–t1 s]`, `order of metric`.
+    pub fn label(&self) -> String {
+        match (&self.subject, &self.criterion) {
+            (Subject::Metric(m), Criterion::Order(_)) => format!("order of {m}"),
+            (Subject::Metric(m), Criterion::SeedMeans { .. }) => {
+                format!("{m}, mean over the seeds")
+            }
+            (Subject::Metric(m), _) => m.clone(),
+            (Subject::Column { name, window }, _) => match window {
+                Some((a, b)) => format!("{name} [{a}–{b} s]"),
+                None => name.clone(),
+            },
+        }
+    }
+
+    /// `crossdem` for a bound or an order on one side, `OF vs AGAINST` for a comparison.
+    pub fn pair(&self) -> String {
+        match self.against {
+            Some(a) => format!("{} vs {a}", self.of),
+            None => self.of.to_string(),
+        }
+    }
+}
+
+/// The criterion as reports print it: `≤ 3e-5`, `|Δ| ≤ 1e-9 and |Δ|/|ref| ≤ 1e-6`,
+/// `, ×10 per 0.5 s` for a growing bound, `expected to exceed …` for a listed disagreement.
+impl fmt::Display for Tolerance {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match &self.criterion {
+            Criterion::Max(max) => write!(f, "≤ {max:e}"),
+            Criterion::Order(o) => {
+                let dts: Vec<String> = o.dts.iter().map(|d| format!("{d:e}")).collect();
+                write!(
+                    f,
+                    "|order − {}| ≤ {} (dts {}, {} phase(s){})",
+                    o.expected,
+                    o.within,
+                    dts.join(", "),
+                    o.phases,
+                    o.duration.map_or(String::new(), |d| format!(", {d} s"))
+                )
+            }
+            Criterion::SeedMeans { sigmas, floor_rel } => write!(
+                f,
+                "|Δ mean| ≤ max(t·s_p·√(1/n_a + 1/n_b), {floor_rel}·|mean|), t {sigmas}σ-equivalent"
+            ),
+            Criterion::Within(b) => {
+                if self.expected_disagreement {
+                    f.write_str("expected to exceed ")?;
+                }
+                let mut parts = Vec::new();
+                if let Some(a) = b.abs {
+                    parts.push(format!("|Δ| ≤ {a:e}"));
+                }
+                if let Some(r) = b.rel {
+                    parts.push(format!("|Δ|/|ref| ≤ {r:e}"));
+                }
+                f.write_str(&parts.join(" and "))?;
+                if let Some(d) = b.decade_s {
+                    write!(f, ", ×10 per {d} s")?;
+                }
+                Ok(())
+            }
+        }
+    }
+}
+
+/// An `[ensemble]`, resolved: its members and one seed-mean check per engine and metric.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Ensemble {
+    pub members: Vec<String>,
+    pub checks: Vec<Tolerance>,
+}
+
+/// Most names a "known names" message lists: a drop summary has 20 metrics, a grid's trace may
+/// have thousands of columns.
+const MAX_KNOWN: usize = 40;
+
+fn known(names: &[String]) -> String {
+    let mut out: Vec<String> = names.iter().take(MAX_KNOWN).map(|n| shown(n)).collect();
+    if names.len() > MAX_KNOWN {
+        out.push(format!("… ({} in all)", names.len()));
+    }
+    out.join(", ")
+}
+
+/// The metrics the summary of `kind` can give (`crate::summary::summarize`; its tests hold
+/// the two together).
+pub fn metric_names(summary: Option<&ResolvedSummary>) -> Vec<String> {
+    let mut m = vec!["energy_max_rel_dev".to_string()];
+    let more: &[&str] = match summary {
+        None => &[],
+        Some(ResolvedSummary::Stack { .. }) => &["e0", "top_z_min", "top_z_max"],
+        Some(ResolvedSummary::Drop { .. }) => &[
+            "contact_start_1",
+            "contact_end_1",
+            "contact_duration_1",
+            "restitution_1",
+            "apex_1",
+            "apex_time_1",
+            "contact_start_2",
+            "contact_end_2",
+            "contact_duration_2",
+            "restitution_2",
+            "apex_2",
+            "apex_time_2",
+            "max_overlap_1",
+            "peak_force_1",
+            "rest_z",
+            "steps_to_rest",
+        ],
+        Some(ResolvedSummary::Impact { .. }) => {
+            &["normal_impulse", "tangential_impulse", "impulse_ratio"]
+        }
+        Some(ResolvedSummary::Rolling { .. }) => &[
+            "stop_time",
+            "deceleration",
+            "stop_time_trend",
+            "oscillation_amplitude",
+        ],
+        Some(ResolvedSummary::Sweep { .. }) => &["sliding_count", "sliding_rule_max_err"],
+        Some(ResolvedSummary::Biaxial { .. }) => &[
+            "peak_ratio",
+            "strain_at_peak",
+            "mean_ratio_10_15",
+            "e_start",
+            "e_min",
+            "strain_at_e_min",
+            "e_end",
+            "e_min_minus_e_start",
+            "e_min_minus_e_end",
+            "residual_over_peak",
+            "strain_end",
+            "sigma3_max_dev",
+            "love_weber_dev_consolidated",
+        ],
+    };
+    m.extend(more.iter().map(|s| s.to_string()));
+    m
+}
+
+/// The summary kind's name, for messages.
+fn kind(summary: Option<&ResolvedSummary>) -> &'static str {
+    match summary {
+        None => "no",
+        Some(ResolvedSummary::Drop { .. }) => "the drop",
+        Some(ResolvedSummary::Stack { .. }) => "the stack",
+        Some(ResolvedSummary::Impact { .. }) => "the impact",
+        Some(ResolvedSummary::Rolling { .. }) => "the rolling",
+        Some(ResolvedSummary::Sweep { .. }) => "the sweep",
+        Some(ResolvedSummary::Biaxial { .. }) => "the biaxial",
+    }
+}
+
+/// What resolution checks names against: the run's metrics and columns.
+struct Names<'a> {
+    file: &'a Path,
+    summary: Option<&'a ResolvedSummary>,
+    metrics: Vec<String>,
+    columns: Vec<String>,
+}
+
+impl Names<'_> {
+    fn err(&self, field: impl Into<String>, message: impl Into<String>) -> SceneError {
+        SceneError {
+            file: self.file.to_path_buf(),
+            field: field.into(),
+            message: message.into(),
+        }
+    }
+
+    fn metric(&self, field: &str, m: &str) -> Result<String, SceneError> {
+        if self.metrics.iter().any(|k| k == m) {
+            return Ok(m.to_string());
+        }
+        Err(self.err(
+            field,
+            format!(
+                "unknown metric {}: {} summary gives {}",
+                shown(m),
+                kind(self.summary),
+                known(&self.metrics)
+            ),
+        ))
+    }
+
+    fn column(&self, field: &str, q: &str) -> Result<String, SceneError> {
+        if self.columns.iter().any(|k| k == q) {
+            return Ok(q.to_string());
+        }
+        Err(self.err(
+            field,
+            format!(
+                "unknown quantity {}: the scene's trace has the columns {}",
+                shown(q),
+                known(&self.columns)
+            ),
+        ))
+    }
+
+    fn engine(
+        &self,
+        field: &str,
+        name: &str,
+        allowed: &[EngineId],
+    ) -> Result<EngineId, SceneError> {
+        match name.parse::<EngineId>() {
+            Ok(e) if allowed.contains(&e) => Ok(e),
+            _ => Err(self.err(
+                field,
+                format!(
+                    "unknown engine {}; one of {}",
+                    shown(name),
+                    EngineId::listed(allowed)
+                ),
+            )),
+        }
+    }
+}
+
+/// Every `[[tolerances]]` entry of `specs`, resolved against the validated scene.
+pub(super) fn resolve(
+    specs: &[ToleranceSpec],
+    setup: &Setup,
+    file: &Path,
+) -> Result<Vec<Tolerance>, SceneError> {
+    let names = Names::of(setup, file);
+    specs
+        .iter()
+        .enumerate()
+        .map(|(i, t)| names.tolerance(&format!("tolerances[{i}]"), t))
+        .collect()
+}
+
+/// The `[ensemble]`, its metrics checked like a tolerance's.
+pub(super) fn resolve_ensemble(
+    en: &EnsembleSpec,
+    setup: &Setup,
+    file: &Path,
+) -> Result<Ensemble, SceneError> {
+    let names = Names::of(setup, file);
+    let mut checks = Vec::new();
+    for (i, a) in en.against.iter().enumerate() {
+        let allowed = External::ALL.map(EngineId::External);
+        let of = names.engine(&format!("ensemble.against[{i}]"), a, &allowed)?;
+        for (k, m) in en.metrics.iter().enumerate() {
+            checks.push(Tolerance {
+                subject: Subject::Metric(names.metric(&format!("ensemble.metrics[{k}]"), m)?),
+                criterion: Criterion::SeedMeans {
+                    sigmas: en.sigmas,
+                    floor_rel: en.floor_rel,
+                },
+                of,
+                against: Some(EngineId::Crossdem),
+                expected_disagreement: false,
+                reason: en.reason.clone(),
+            });
+        }
+    }
+    Ok(Ensemble {
+        members: en.members.clone(),
+        checks,
+    })
+}
+
+impl<'a> Names<'a> {
+    fn of(setup: &'a Setup, file: &'a Path) -> Names<'a> {
+        Names {
+            file,
+            summary: setup.summary.as_ref(),
+            metrics: metric_names(setup.summary.as_ref()),
+            columns: columns(setup).into_iter().map(|(n, _)| n).collect(),
+        }
+    }
+
+    fn tolerance(&self, p: &str, t: &ToleranceSpec) -> Result<Tolerance, SceneError> {
+        let mut out = Tolerance {
+            subject: Subject::Metric(String::new()),
+            criterion: Criterion::Max(0.0),
+            of: EngineId::Crossdem,
+            against: None,
+            expected_disagreement: t.expected_disagreement,
+            reason: t.reason.clone(),
+        };
+        if let Some(o) = &t.order {
+            return self.order(p, o, out);
+        }
+        out.subject = match (&t.metric, &t.quantity) {
+            (Some(m), _) => Subject::Metric(self.metric(&format!("{p}.metric"), m)?),
+            (None, Some(q)) => Subject::Column {
+                name: self.column(&format!("{p}.quantity"), q)?,
+                window: t.window.map(|[a, b]| (a, b)),
+            },
+            (None, None) => unreachable!("the format checks give one of metric and quantity"),
+        };
+        let sides: Vec<EngineId> = EngineId::ALL
+            .into_iter()
+            .filter(|e| *e != EngineId::Analytic)
+            .collect();
+        if let Some(of) = &t.of {
+            out.of = self.engine(&format!("{p}.of"), of, &sides)?;
+        }
+        match (&t.against, t.max) {
+            (None, Some(max)) => out.criterion = Criterion::Max(max),
+            (Some(a), _) => {
+                out.against = Some(self.engine(&format!("{p}.against"), a, &EngineId::ALL)?);
+                out.criterion = Criterion::Within(Bound {
+                    abs: t.abs,
+                    rel: t.rel,
+                    decade_s: t.growth_decade_s,
+                });
+            }
+            (None, None) => unreachable!("the format checks give max or against"),
+        }
+        Ok(out)
+    }
+
+    fn order(&self, p: &str, o: &OrderSpec, mut out: Tolerance) -> Result<Tolerance, SceneError> {
+        out.subject = Subject::Metric(self.metric(&format!("{p}.order.metric"), &o.metric)?);
+        if let Some(e) = &o.engine {
+            let allowed = [
+                EngineId::Crossdem,
+                EngineId::External(External::Yade),
+                EngineId::External(External::Liggghts),
+            ];
+            out.of = self.engine(&format!("{p}.order.engine"), e, &allowed)?;
+        }
+        out.criterion = Criterion::Order(Ladder {
+            expected: o.expected,
+            within: o.within,
+            dts: o.dts.clone(),
+            phases: o.phases,
+            duration: o.duration,
+        });
+        Ok(out)
+    }
+}

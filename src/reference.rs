@@ -128,7 +128,9 @@ pub fn load_checked(root: &Path, setup: &Setup, engine: Engine) -> Result<Stored
         return Err(Error::Trace {
             path: dir.join("meta.json"),
             message: format!(
-                "stale reference: made by generated files with sha256 {}, but the generator now                  writes {now}; not used. Refresh it where {} is installed: crossdem                  refresh-references {} --engines {}",
+                "stale reference: made by generated files with sha256 {}, but the generator now \
+                 writes {now}; not used. Refresh it where {} is installed: crossdem \
+                 refresh-references {} --engines {}",
                 stored.meta.provenance.script_sha256,
                 engine.name(),
                 setup.name,

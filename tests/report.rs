@@ -7,11 +7,15 @@
 //! synthetic report's files in DIR for a look.
 
 use crossdem::adapters::AdapterOptions;
+use crossdem::compare::Bound;
+use crossdem::engine::{EngineId, External};
+use crossdem::reference::Source;
 use crossdem::report::{self, VerifySummary};
 use crossdem::run::RunOptions;
+use crossdem::scene::{Criterion, Subject, Tolerance};
 use crossdem::summary::{RunInfo, Summary};
 use crossdem::trace::Trace;
-use crossdem::verify::{self, CaseResult, Check, EngineResult, VerifyReport};
+use crossdem::verify::{self, CaseResult, Check, CheckSource, Obtained, VerifyReport};
 use serde_json::Value;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -32,22 +36,24 @@ fn trace(n: usize, dt: f64, z_shift: f64) -> Trace {
     let mut t = Trace::new(&cols);
     for i in 0..n {
         let ti = i as f64 * dt;
-        let z = 0.75 - 0.5 * 9.81 * ti * ti + z_shift * ti;
+        // The ball comes to rest on the floor, so max|z| is the drop height.
+        let z = (0.75 - 0.5 * 9.81 * ti * ti).max(0.0) + z_shift * ti;
         let f = if (0.4..0.45).contains(&ti) { 1e5 } else { 0.0 };
         t.push_row(&[ti, z, f, 0.5 * ti * ti, 100.0 + 1e-9 * (i % 7) as f64]);
     }
     t
 }
 
-fn engine(name: &str, source: &str, trace: Trace, wall: f64) -> EngineResult {
-    EngineResult {
-        engine: name.into(),
-        source: source.into(),
+fn engine(id: EngineId, source: Source, trace: Trace, wall: f64) -> Obtained {
+    let name = id.to_string();
+    Obtained {
+        engine: id,
+        source,
         version: format!("{name}-1.0"),
         summary: Summary {
             schema: "crossdem.summary/1".into(),
             run: RunInfo {
-                engine: name.into(),
+                engine: name,
                 case: "x".into(),
                 dt: 1e-3,
                 dt_over_critical: 0.05,
@@ -70,134 +76,164 @@ fn engine(name: &str, source: &str, trace: Trace, wall: f64) -> EngineResult {
     }
 }
 
-#[allow(clippy::too_many_arguments)]
-fn check(
-    case: &str,
-    metric: &str,
-    pair: &str,
-    source: &str,
-    value: Option<f64>,
-    reference: Option<f64>,
-    difference: Option<f64>,
-    tolerance: &str,
-    pass: bool,
+/// A resolved tolerance, as validation makes it from a scene's `[[tolerances]]` entry.
+fn tolerance(
+    subject: Subject,
+    criterion: Criterion,
+    against: Option<EngineId>,
     reason: &str,
-) -> Check {
-    Check {
-        case: case.into(),
-        metric: metric.into(),
-        pair: pair.into(),
-        source: source.into(),
-        value,
-        reference,
-        difference,
-        tolerance: tolerance.into(),
-        pass,
-        first_exceeded_at: None,
+) -> Tolerance {
+    Tolerance {
+        subject,
+        criterion,
+        of: EngineId::Crossdem,
+        against,
         expected_disagreement: false,
         reason: reason.into(),
     }
 }
 
+fn column(name: &str, window: Option<(f64, f64)>) -> Subject {
+    Subject::Column {
+        name: name.into(),
+        window,
+    }
+}
+
+fn abs(a: f64) -> Criterion {
+    Criterion::Within(Bound {
+        abs: Some(a),
+        rel: None,
+        decade_s: None,
+    })
+}
+
+/// The check `verify` makes, named for `case`.
+fn checked(case: &str, t: &Tolerance, of: &Obtained, against: &Obtained) -> Check {
+    Check {
+        case: case.into(),
+        ..verify::check(t, of, against)
+    }
+}
+
+const YADE: EngineId = EngineId::External(External::Yade);
+const LIGGGHTS: EngineId = EngineId::External(External::Liggghts);
+const STORED_WHY: &str = "yade not found: no python3 with yade";
 const STORED: &str = "stored (yade not found: no python3 with yade)";
 const ENGINE_ERROR: &str =
     "liggghts run of `beta` failed: exit status 1\n--- stderr (last lines) ---\n\u{1b}[31mERROR: Lost atoms <3> & more\u{1b}[0m";
 
+fn stored() -> Source {
+    Source::Stored {
+        reason: STORED_WHY.into(),
+    }
+}
+
+/// Every 5th row, as a stored reference keeps it.
+fn decimated(mut t: Trace) -> Trace {
+    for s in &mut t.series {
+        s.values = s.values.iter().step_by(5).copied().collect();
+    }
+    t
+}
+
 /// Two cases, two engines each; `alpha` has a check out of tolerance, `beta` an engine error.
+/// The checks are made by `verify::check` from resolved tolerances, as `verify` makes them.
 fn synthetic() -> VerifyReport {
+    let core = engine(
+        EngineId::Crossdem,
+        Source::Live,
+        trace(3000, 1e-3, 0.0),
+        0.01,
+    );
+    // The stored trace is decimated; z drifts by 2.002e-9 m/s from the core's.
+    let yade = engine(YADE, stored(), decimated(trace(3000, 1e-3, 2.002e-9)), 2.5);
+    let mut near = core.clone();
+    near.summary
+        .metrics
+        .insert("apex_1".into(), Some(0.7499988));
+    let mut exact = engine(EngineId::Analytic, Source::Live, trace(0, 1e-3, 0.0), 0.0);
+    exact.summary.exact.insert("apex_1".into(), 0.75);
     let alpha = CaseResult {
         case: "alpha".into(),
         description: "Ball & plane, <synthetic>".into(),
-        engines: vec![
-            engine("crossdem", "live", trace(3000, 1e-3, 0.0), 0.01),
-            // The stored trace is decimated: every 5th row.
-            engine(
-                "yade",
-                STORED,
-                {
-                    let mut t = trace(3000, 1e-3, 2e-9);
-                    for s in &mut t.series {
-                        s.values = s.values.iter().step_by(5).copied().collect();
-                    }
-                    t
-                },
-                2.5,
-            ),
-        ],
         checks: vec![
-            check(
+            checked(
                 "alpha",
-                "apex_1",
-                "crossdem vs analytic",
-                "live",
-                Some(0.7499988),
-                Some(0.75),
-                Some(1.2e-6),
-                "|Δ| ≤ 1e-5",
-                true,
-                "O(dt²) energy error",
+                &tolerance(
+                    Subject::Metric("apex_1".into()),
+                    abs(1e-5),
+                    Some(EngineId::Analytic),
+                    "O(dt²) energy error",
+                ),
+                &near,
+                &exact,
             ),
-            check(
+            checked(
                 "alpha",
-                "ball.z",
-                "crossdem vs yade",
-                STORED,
-                None,
-                Some(0.75),
-                Some(5.996e-9),
-                "|Δ| ≤ 1e-9",
-                false,
-                TRICKY,
+                &tolerance(column("ball.z", None), abs(1e-9), Some(YADE), TRICKY),
+                &core,
+                &yade,
             ),
-            check(
+            checked(
                 "alpha",
-                "e_total [0–1.5 s]",
-                "crossdem vs yade",
-                STORED,
-                None,
-                Some(100.0),
-                Some(0.0),
-                "|Δ|/|ref| ≤ 1e-9",
-                true,
-                "energy from the same state",
+                &tolerance(
+                    column("e_total", Some((0.0, 1.5))),
+                    Criterion::Within(Bound {
+                        abs: None,
+                        rel: Some(1e-9),
+                        decade_s: None,
+                    }),
+                    Some(YADE),
+                    "energy from the same state",
+                ),
+                &core,
+                &yade,
             ),
         ],
+        engines: vec![core, yade],
+        skipped: vec![],
         errors: vec![],
     };
+    let mut core = engine(
+        EngineId::Crossdem,
+        Source::Live,
+        trace(500, 1e-3, 0.0),
+        0.003,
+    );
+    core.summary
+        .metrics
+        .insert("energy_max_rel_dev".into(), Some(1e-6));
+    let bound = tolerance(
+        Subject::Metric("energy_max_rel_dev".into()),
+        Criterion::Max(3e-5),
+        None,
+        "Verlet",
+    );
+    let lost = tolerance(
+        column("ball.z", None),
+        abs(1e-9),
+        Some(LIGGGHTS),
+        "same law",
+    );
     let beta = CaseResult {
         case: "beta".into(),
         description: "Second case".into(),
-        engines: vec![
-            engine("crossdem", "live", trace(500, 1e-3, 0.0), 0.003),
-            engine("analytic", "live", trace(500, 1e-3, 0.0), 0.001),
-        ],
         checks: vec![
-            check(
-                "beta",
-                "energy_max_rel_dev",
-                "crossdem",
-                "live",
-                Some(1e-6),
-                None,
-                None,
-                "≤ 3e-5",
-                true,
-                "Verlet",
-            ),
-            check(
-                "beta",
-                "ball.z",
-                "crossdem vs liggghts",
-                &format!("error: {ENGINE_ERROR}"),
-                None,
-                None,
-                None,
-                "|Δ| ≤ 1e-9",
-                false,
-                "same law",
+            checked("beta", &bound, &core, &core),
+            Check::unevaluated("beta", &lost, CheckSource::Error(ENGINE_ERROR.into())),
+        ],
+        engines: vec![
+            core,
+            engine(
+                EngineId::Analytic,
+                Source::Live,
+                trace(500, 1e-3, 0.0),
+                0.001,
             ),
         ],
-        errors: vec![("liggghts".into(), ENGINE_ERROR.into())],
+        skipped: vec![],
+        errors: vec![(LIGGGHTS, ENGINE_ERROR.into())],
     };
     VerifyReport {
         crossdem_version: "0.1.0".into(),
@@ -611,4 +647,75 @@ fn reports_of_a_real_verify_run() {
     let html = read(tmp.path(), "report.html");
     assert!(html.contains("|Δ ball.z| vs yade") && html.contains("drop-damped"));
     assert!(html.len() < 3_000_000, "{} bytes", html.len());
+}
+
+/// Every compared pair gets its |Δ| plot, the core under YADE's conventions against YADE as
+/// well as the core itself (the report once found a check's traces by parsing its pair, and
+/// `crossdem@yade vs yade` had none); the test cases' times add up to their suite's; a check
+/// `--engines` left out is listed with the engine it needed.
+#[test]
+fn every_compared_pair_has_its_difference_plot() {
+    let mimic_id = EngineId::CrossdemAs(External::Yade);
+    let core = engine(
+        EngineId::Crossdem,
+        Source::Live,
+        trace(1000, 1e-3, 0.0),
+        0.25,
+    );
+    let mimic = engine(mimic_id, Source::Live, trace(1000, 1e-3, 1e-12), 0.5);
+    let yade = engine(YADE, stored(), decimated(trace(1000, 1e-3, 1e-12)), 1.0);
+    let t = tolerance(column("ball.z", None), abs(1e-9), Some(YADE), "same law");
+    let as_yade = Tolerance {
+        of: mimic_id,
+        ..t.clone()
+    };
+    let on_liggghts = Tolerance {
+        against: Some(LIGGGHTS),
+        ..t.clone()
+    };
+    let gamma = CaseResult {
+        case: "gamma".into(),
+        description: "three engines".into(),
+        checks: vec![
+            checked("gamma", &t, &core, &yade),
+            checked("gamma", &as_yade, &mimic, &yade),
+        ],
+        engines: vec![core, mimic, yade],
+        skipped: vec![verify::Skipped {
+            tolerance: on_liggghts,
+            missing: vec![LIGGGHTS],
+        }],
+        errors: vec![],
+    };
+    assert!(gamma.checks.iter().all(|k| k.pass), "{:?}", gamma.checks);
+    let report = VerifyReport {
+        crossdem_version: "0.1.0".into(),
+        cases: vec![gamma],
+    };
+    let out = written(&report);
+    let html = read(&out.dir, "report.html");
+    for title in ["|Δ ball.z| vs yade", "|Δ ball.z| crossdem@yade vs yade"] {
+        assert!(html.contains(title), "no plot `{title}`");
+    }
+    let xml = read(&out.dir, "junit.xml");
+    let doc = roxmltree::Document::parse(&xml).unwrap();
+    let time = |n: roxmltree::Node| -> f64 { n.attribute("time").unwrap().parse().unwrap() };
+    let suite = doc
+        .descendants()
+        .find(|n| n.has_tag_name("testsuite"))
+        .unwrap();
+    let cases: Vec<f64> = suite
+        .children()
+        .filter(|n| n.has_tag_name("testcase"))
+        .map(time)
+        .collect();
+    // The core's run is one check's, the mimic's the other's; the stored YADE run took none.
+    assert_eq!(cases, vec![0.25, 0.5]);
+    assert_eq!(time(suite), 0.75);
+    let md = read(&out.dir, "report.md");
+    assert!(
+        md.contains("### Skipped")
+            && md.contains("- crossdem vs liggghts · ball.z: needs liggghts"),
+        "{md}"
+    );
 }

@@ -318,3 +318,90 @@ fn an_output_folder_never_leaves_its_root() {
         root.join("drop-damped")
     );
 }
+
+/// Copies `reference/<case>/<engine>/` into `root`.
+fn copy_reference(root: &Path, case: &str, engine: &str) -> PathBuf {
+    let from = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("reference")
+        .join(case)
+        .join(engine);
+    let to = root.join(case).join(engine);
+    std::fs::create_dir_all(&to).unwrap();
+    for f in ["trace.csv", "summary.json", "meta.json"] {
+        std::fs::copy(from.join(f), to.join(f)).unwrap();
+    }
+    to
+}
+
+/// A stored reference made by other generated files than the generator writes now is stale:
+/// `verify` reports it as the engine's error, names the hashes and how to refresh it, and
+/// checks nothing against it; the same reference with its true hash is used.
+#[test]
+fn a_stale_reference_is_reported_never_used() {
+    use crossdem::engine::{EngineId, External};
+    use crossdem::verify::CheckSource;
+    let root = tempfile::tempdir().unwrap();
+    let out = tempfile::tempdir().unwrap();
+    let dir = copy_reference(root.path(), "drop-elastic", "yade");
+    let opts = crossdem::run::RunOptions {
+        adapter: crossdem::adapters::AdapterOptions {
+            yade_python: Some("/nonexistent".into()),
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let verify = || {
+        crossdem::verify::verify(
+            &["drop-elastic".into()],
+            out.path(),
+            &opts,
+            root.path(),
+            &["yade".into()],
+        )
+        .unwrap()
+    };
+    let fresh = verify();
+    let case = &fresh.cases[0];
+    assert!(case.errors.is_empty(), "{:?}", case.errors);
+    let yade = EngineId::External(External::Yade);
+    assert!(case
+        .checks
+        .iter()
+        .any(|k| k.tolerance.against == Some(yade)));
+    assert!(case.checks.iter().all(|k| k.source.kind() != "error"));
+
+    let meta = dir.join("meta.json");
+    let text = std::fs::read_to_string(&meta).unwrap();
+    let mut json: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let was = json["script_sha256"].as_str().unwrap().to_string();
+    json["script_sha256"] = serde_json::Value::from("0".repeat(64));
+    std::fs::write(&meta, serde_json::to_string_pretty(&json).unwrap()).unwrap();
+    let stale = verify();
+    let case = &stale.cases[0];
+    let (engine, why) = &case.errors[0];
+    assert_eq!(*engine, yade);
+    for want in [
+        "stale reference",
+        &"0".repeat(64),
+        &format!("generator now writes {was}"),
+        "not used",
+        "refresh-references drop-elastic --engines yade",
+    ] {
+        assert!(why.contains(want), "no `{want}` in {why}");
+    }
+    let against_yade: Vec<_> = case
+        .checks
+        .iter()
+        .filter(|k| k.tolerance.engines().any(|e| e == yade))
+        .collect();
+    assert!(!against_yade.is_empty());
+    for k in against_yade {
+        assert!(
+            matches!(&k.source, CheckSource::Error(e) if e.contains("stale reference")),
+            "{}",
+            k.source
+        );
+        assert!(!k.pass && k.value.is_none() && k.difference.is_none());
+    }
+    assert_eq!(stale.exit_code(), 2);
+}

@@ -3,8 +3,8 @@
 
 use super::plot::{self, Curve, DiffPlot};
 use super::table::{self, Align, Status, Table};
-use super::tolerance;
-use crate::verify::{CaseResult, Check, EngineResult, VerifyReport};
+use crate::engine::EngineId;
+use crate::verify::{CaseResult, Check, Obtained, VerifyReport};
 use std::fmt::Write;
 
 /// Text safe in HTML content and in a quoted attribute; control characters (other than line
@@ -112,7 +112,7 @@ pub fn table(t: &Table) -> String {
     s
 }
 
-fn unit_of(e: &EngineResult, column: &str) -> String {
+fn unit_of(e: &Obtained, column: &str) -> String {
     e.trace
         .series
         .iter()
@@ -135,7 +135,7 @@ fn curves(c: &CaseResult, column: &str, span: Option<(f64, f64)>) -> Vec<Curve> 
             };
             let (t, y) = (&t[lo..hi], &y[lo..hi]);
             Some(Curve {
-                engine: e.engine.clone(),
+                engine: e.engine.to_string(),
                 points: plot::downsample(t, y, plot::MAX_POINTS),
             })
         })
@@ -240,7 +240,7 @@ fn overlay_figure(
 /// compression), and the mean speed against cycles over the first (the consolidation).
 fn specimen_figures(c: &CaseResult) -> String {
     // Rows of one stage of an engine's trace, as (x, y) pairs.
-    let pairs = |e: &EngineResult, x: &str, y: &str, first: bool| -> Option<Vec<(f64, f64)>> {
+    let pairs = |e: &Obtained, x: &str, y: &str, first: bool| -> Option<Vec<(f64, f64)>> {
         let (st, xs, ys) = (e.trace.get("stage")?, e.trace.get(x)?, e.trace.get(y)?);
         let last = st.last()? - 1.0;
         let keep = |k: usize| if first { st[k] == 0.0 } else { st[k] >= last };
@@ -288,7 +288,7 @@ fn specimen_figures(c: &CaseResult) -> String {
                     points.iter_mut().for_each(|p| p.0 /= e.summary.run.dt);
                 }
                 Some(Curve {
-                    engine: e.engine.clone(),
+                    engine: e.engine.to_string(),
                     points,
                 })
             })
@@ -307,80 +307,78 @@ fn specimen_figures(c: &CaseResult) -> String {
 }
 
 /// The |Δ| plot of a column check, or why there is none.
-fn diff_figure(c: &CaseResult, k: &Check) -> Option<String> {
-    let s = tolerance::diff_series(c, k)?;
-    let q = &s.q;
-    let core = c.engines.iter().find(|e| e.engine == "crossdem")?;
-    let other = c.engines.iter().find(|e| e.engine == q.other)?;
+fn diff_figure(k: &Check) -> Option<String> {
+    let s = k.differences.as_ref()?;
+    let (column, window) = k.tolerance.column()?;
+    let (of, other) = (k.tolerance.of, k.tolerance.against?);
     if s.t.is_empty() {
         return Some(format!(
             "<figure><p class=\"plot-error\">{}: no rows at common times</p></figure>\n",
-            esc(&k.metric)
+            esc(&k.label())
         ));
     }
     let span = (s.t[0], s.t[s.t.len() - 1]);
-    let (a, b) = q
-        .window
-        .map_or(span, |(a, b)| (a.max(span.0), b.min(span.1)));
-    let limits = s.limits.unwrap_or_default();
-    let tol: Vec<(f64, f64)> = match (s.bound_at(a), s.bound_at(b)) {
+    let (a, b) = window.map_or(span, |(a, b)| (a.max(span.0), b.min(span.1)));
+    let tol: Vec<(f64, f64)> = match (k.bound_at(a), k.bound_at(b)) {
         (Some(ya), Some(yb)) if b >= a => vec![(a, ya), (b, yb)],
         _ => Vec::new(),
     };
-    let unit = unit_of(core, &q.column);
-    let rows = if s.t.len() < s.core_rows {
+    let rows = if s.t.len() < s.rows_of {
         format!(
             "{} aligned rows of {}: the other trace is stored decimated",
             s.t.len(),
-            s.core_rows
+            s.rows_of
         )
     } else {
         format!("{} aligned rows", s.t.len())
     };
     let mut caption = format!(
-        "|Δ {}| crossdem vs {} ({}; {rows}); upper envelope, exact zeros on the bottom axis",
-        q.column,
-        q.other,
-        table::source_kind(&other.source)
+        "|Δ {column}| {of} vs {other} ({}; {rows}); upper envelope, exact zeros on the bottom axis",
+        k.source.kind()
     );
-    if let Some(&(_, y0)) = tol.first() {
+    if let (Some(&(_, y0)), Some(bound)) = (tol.first(), k.tolerance.bound()) {
         let _ = write!(caption, "; dashed: tolerance {}", table::short(Some(y0)));
-        if limits.rel.is_some() {
+        if bound.rel.is_some() {
             let _ = write!(
                 caption,
-                " = rel × max|{}| ({})",
-                q.other,
-                table::short(Some(s.scale))
+                " = rel × max|{other}| ({})",
+                table::short(k.reference)
             );
         }
-        if let Some(d) = limits.decade_s {
+        if let Some(d) = bound.decade_s {
             let _ = write!(caption, ", growing ×10 per {d} s");
         }
     }
-    if limits.expected {
+    if k.tolerance.expected_disagreement {
         caption.push_str("; an expected disagreement: it must exceed the line");
     }
-    if let Some((a, b)) = q.window {
+    if let Some((a, b)) = window {
         let _ = write!(caption, "; checked over {a}–{b} s only (grey: not checked)");
     }
-    if let Some(t) = s.first_exceeded {
+    if let Some(t) = k.first_exceeded_at {
         let _ = write!(caption, "; FIRST EXCEEDED at t = {} s", table::time(t));
     }
+    // The core's own comparisons read "vs ENGINE"; the core under another engine's
+    // conventions names itself, so the two plots of one column tell apart.
+    let title = match of {
+        EngineId::Crossdem => format!("|Δ {column}| vs {other}"),
+        _ => format!("|Δ {column}| {of} vs {other}"),
+    };
     let p = DiffPlot {
-        title: format!("|Δ {}| vs {}", q.column, q.other),
-        y_desc: if unit.is_empty() {
+        title,
+        y_desc: if s.unit.is_empty() {
             "|Δ|".into()
         } else {
-            format!("|Δ| [{unit}]")
+            format!("|Δ| [{}]", s.unit)
         },
         curve: Curve {
-            engine: q.other.clone(),
+            engine: other.to_string(),
             points: plot::envelope(&s.t, &s.d, plot::MAX_POINTS),
         },
         span,
         tolerance: tol,
-        window: q.window,
-        first_exceeded: s.first_exceeded,
+        window,
+        first_exceeded: k.first_exceeded_at,
     };
     Some(figure(plot::diff(&p), &caption))
 }
@@ -388,13 +386,14 @@ fn diff_figure(c: &CaseResult, k: &Check) -> Option<String> {
 fn legend(c: &CaseResult) -> String {
     let mut s = String::from("<div class=\"legend\">");
     for e in &c.engines {
-        let (_, width, alpha) = plot::engine_style(&e.engine);
+        let name = e.engine.to_string();
+        let (_, width, alpha) = plot::engine_style(&name);
         let _ = write!(
             s,
             "<span><span class=\"sw\" style=\"border-top:{}px solid {};opacity:{alpha}\"></span>{} ({})</span>",
             width.max(2),
-            plot::css_color(&e.engine),
-            esc(&e.engine),
+            plot::css_color(&name),
+            esc(&name),
             table::source_kind(&e.source)
         );
     }
@@ -420,7 +419,7 @@ fn case_section(c: &CaseResult) -> String {
             let _ = writeln!(
                 s,
                 "<p><b>{}</b>:</p><pre class=\"err\">{}</pre>",
-                esc(engine),
+                esc(&engine.to_string()),
                 esc(e)
             );
         }
@@ -454,9 +453,9 @@ fn case_section(c: &CaseResult) -> String {
         s.push_str(&legend(c));
         let _ = write!(s, "<div class=\"plots\">\n{traces}</div>\n");
     }
-    let diffs: String = c.checks.iter().filter_map(|k| diff_figure(c, k)).collect();
+    let diffs: String = c.checks.iter().filter_map(diff_figure).collect();
     if !diffs.is_empty() {
-        s.push_str("<h3>Differences vs crossdem (log scale), with the tolerance</h3>\n");
+        s.push_str("<h3>Differences of every compared pair (log scale), with the tolerance</h3>\n");
         let _ = write!(s, "<div class=\"plots\">\n{diffs}</div>\n");
     }
     s.push_str("</section>\n");
@@ -471,13 +470,13 @@ fn banner(report: &VerifyReport) -> String {
         _ => Status::Error,
     }
     .class();
-    let errors: Vec<(&str, &str, &str)> = report
+    let errors: Vec<(&str, String, &str)> = report
         .cases
         .iter()
         .flat_map(|c| {
             c.errors
                 .iter()
-                .map(move |(e, m)| (c.case.as_str(), e.as_str(), m.as_str()))
+                .map(move |(e, m)| (c.case.as_str(), e.to_string(), m.as_str()))
         })
         .collect();
     let mut s = format!(
@@ -495,7 +494,7 @@ fn banner(report: &VerifyReport) -> String {
                 s,
                 "<li><b>{}</b> · {}:<pre>{}</pre></li>",
                 esc(case),
-                esc(engine),
+                esc(&engine),
                 esc(m)
             );
         }
@@ -507,7 +506,7 @@ fn banner(report: &VerifyReport) -> String {
         for c in failing {
             let status = table::check_status(c);
             let what = if status == Status::Error {
-                c.source.lines().next().unwrap_or("").to_string()
+                c.source_text().lines().next().unwrap_or("").to_string()
             } else {
                 let exceeded = c.first_exceeded_at.map_or(String::new(), |t| {
                     format!(", first exceeded at t = {} s", table::time(t))
@@ -515,7 +514,7 @@ fn banner(report: &VerifyReport) -> String {
                 format!(
                     "|Δ| {} against {}{exceeded}",
                     table::short(c.difference),
-                    c.tolerance
+                    c.tolerance_text()
                 )
             };
             let _ = writeln!(
@@ -523,8 +522,8 @@ fn banner(report: &VerifyReport) -> String {
                 "<li>{} {} · {} · {}: {}</li>",
                 status.word(),
                 esc(&c.case),
-                esc(&c.pair),
-                esc(&c.metric),
+                esc(&c.pair()),
+                esc(&c.label()),
                 esc(&what)
             );
         }

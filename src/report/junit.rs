@@ -10,13 +10,18 @@
 //!   engine that could not be obtained, so an error is reported even where no check names it.
 //!
 //! `tests`, `failures`, `errors` count test cases; `time` is the wall time (s) of the engines
-//! run live for a suite (a stored reference took none now), their sum for `testsuites`; a test
-//! case's `time` is 0 (a check is a comparison of finished runs). `<properties>` name each
-//! engine's source, version, dt, dt/critical and wall time. Every attribute and text is escaped, and characters XML
-//! 1.0 forbids (terminal escape codes in an engine's stderr) are replaced by U+FFFD.
+//! run live for a suite (a stored reference took none now) and of the ladders its order checks
+//! ran, their sum for `testsuites`. A test case's `time` is its share of that: each live run's
+//! wall time split evenly among the checks that compared it, plus an order check's own ladder,
+//! so that the test cases of a suite add up to the suite. `<properties>` name each engine's
+//! source, version, dt, dt/critical and wall time. Every attribute and text is escaped, and
+//! characters XML 1.0 forbids (terminal escape codes in an engine's stderr) are replaced by
+//! U+FFFD.
 
 use super::table::{self, Status};
-use crate::verify::{CaseResult, VerifyReport};
+use crate::reference::Source;
+use crate::scene::Criterion;
+use crate::verify::{CaseResult, Check, VerifyReport};
 use std::fmt::Write;
 
 /// Text safe in an XML 1.0 attribute or element: escaped, forbidden characters replaced; in an
@@ -54,12 +59,42 @@ struct Case {
     name: String,
     body: String,
     status: Status,
+    time: f64,
+}
+
+/// A finite wall time, or none.
+fn finite(t: f64) -> f64 {
+    if t.is_finite() {
+        t
+    } else {
+        0.0
+    }
+}
+
+/// Each check's time: its share of the live runs it compared, plus its own ladder.
+fn check_times(c: &CaseResult) -> Vec<f64> {
+    let compares = |k: &Check, e| {
+        !matches!(k.tolerance.criterion, Criterion::Order(_))
+            && k.tolerance.engines().any(|x| x == e)
+    };
+    let shares: Vec<(&Check, f64)> = c.checks.iter().map(|k| (k, finite(k.time_s))).collect();
+    let mut times: Vec<f64> = shares.iter().map(|s| s.1).collect();
+    for e in c.engines.iter().filter(|e| e.source == Source::Live) {
+        let users: Vec<usize> = (0..c.checks.len())
+            .filter(|&i| compares(&c.checks[i], e.engine))
+            .collect();
+        for &i in &users {
+            times[i] += finite(e.summary.run.wall_time_s) / users.len() as f64;
+        }
+    }
+    times
 }
 
 fn cases_of(c: &CaseResult) -> Vec<Case> {
     let mut out = Vec::new();
-    for k in &c.checks {
-        let name = format!("{} :: {} :: {}", c.case, k.pair, k.metric);
+    let times = check_times(c);
+    for (k, &time) in c.checks.iter().zip(&times) {
+        let name = format!("{} :: {} :: {}", c.case, k.pair(), k.label());
         let status = table::check_status(k);
         let exceeded = k.first_exceeded_at.map_or(String::new(), |t| {
             format!(", first exceeded at t = {} s", table::time(t))
@@ -69,9 +104,9 @@ fn cases_of(c: &CaseResult) -> Vec<Case> {
             table::num(k.value),
             table::num(k.reference),
             table::short(k.difference),
-            k.tolerance,
-            k.source,
-            k.reason
+            k.tolerance_text(),
+            k.source_text(),
+            k.tolerance.reason
         );
         let body = match status {
             Status::Pass => String::new(),
@@ -82,11 +117,16 @@ fn cases_of(c: &CaseResult) -> Vec<Case> {
             ),
             Status::Error => format!(
                 "      <error message=\"{}\" type=\"engine\">{}</error>\n",
-                attr(&format!("{}: {}", k.pair, k.source)),
+                attr(&format!("{}: {}", k.pair(), k.source_text())),
                 text(&detail)
             ),
         };
-        out.push(Case { name, body, status });
+        out.push(Case {
+            name,
+            body,
+            status,
+            time,
+        });
     }
     for (engine, e) in &c.errors {
         let first = e.lines().next().unwrap_or("");
@@ -98,6 +138,7 @@ fn cases_of(c: &CaseResult) -> Vec<Case> {
                 text(e)
             ),
             status: Status::Error,
+            time: 0.0,
         });
     }
     out
@@ -118,9 +159,9 @@ pub fn render(report: &VerifyReport) -> String {
         let wall: f64 = c
             .engines
             .iter()
-            .filter(|e| e.source == "live")
-            .map(|e| e.summary.run.wall_time_s)
-            .filter(|w| w.is_finite())
+            .filter(|e| e.source == Source::Live)
+            .map(|e| finite(e.summary.run.wall_time_s))
+            .chain(c.checks.iter().map(|k| finite(k.time_s)))
             .sum();
         tests += t;
         failures += f;
@@ -143,7 +184,7 @@ pub fn render(report: &VerifyReport) -> String {
             let _ = writeln!(
                 suites,
                 "      <property name=\"engine.{}\" value=\"{}\"/>",
-                attr(&e.engine),
+                attr(&e.engine.to_string()),
                 attr(&format!(
                     "{}; version {}; dt {:e} s; dt/critical {:.4}; wall {:.3} s",
                     e.source, e.version, r.dt, r.dt_over_critical, r.wall_time_s
@@ -156,14 +197,16 @@ pub fn render(report: &VerifyReport) -> String {
             if k.body.is_empty() {
                 let _ = writeln!(
                     suites,
-                    "    <testcase name=\"{}\" classname=\"{classname}\" time=\"0\"/>",
-                    attr(&k.name)
+                    "    <testcase name=\"{}\" classname=\"{classname}\" time=\"{:.3}\"/>",
+                    attr(&k.name),
+                    k.time
                 );
             } else {
                 let _ = writeln!(
                     suites,
-                    "    <testcase name=\"{}\" classname=\"{classname}\" time=\"0\">",
-                    attr(&k.name)
+                    "    <testcase name=\"{}\" classname=\"{classname}\" time=\"{:.3}\">",
+                    attr(&k.name),
+                    k.time
                 );
                 suites.push_str(&k.body);
                 suites.push_str("    </testcase>\n");

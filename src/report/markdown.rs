@@ -107,12 +107,12 @@ pub fn render(report: &VerifyReport) -> String {
             });
             let status = table::check_status(c);
             let what = if status == table::Status::Error {
-                c.source.lines().next().unwrap_or("").to_string()
+                c.source_text().lines().next().unwrap_or("").to_string()
             } else {
                 format!(
                     "|Δ| {} against {}{exceeded}",
                     table::short(c.difference),
-                    c.tolerance
+                    c.tolerance_text()
                 )
             };
             let _ = writeln!(
@@ -120,8 +120,8 @@ pub fn render(report: &VerifyReport) -> String {
                 "- **{}** {} · {} · {}: {}",
                 status.word(),
                 cell(&c.case),
-                cell(&c.pair),
-                cell(&c.metric),
+                cell(&c.pair()),
+                cell(&c.label()),
                 cell(&what)
             );
         }
@@ -133,7 +133,7 @@ pub fn render(report: &VerifyReport) -> String {
         if !c.errors.is_empty() {
             let _ = writeln!(s, "### Engine errors\n");
             for (engine, e) in &c.errors {
-                let _ = writeln!(s, "- **{}**:\n", cell(engine));
+                let _ = writeln!(s, "- **{}**:\n", cell(&engine.to_string()));
                 for line in fenced(e).lines() {
                     let _ = writeln!(s, "  {line}");
                 }
@@ -144,19 +144,32 @@ pub fn render(report: &VerifyReport) -> String {
         s.push_str(&table(&table::engines(c)));
         let _ = writeln!(s, "\n### Checks\n");
         s.push_str(&table(&table::checks(c)));
-        let notes: Vec<&str> = {
-            let mut v: Vec<&str> = c
+        if !c.skipped.is_empty() {
+            let _ = writeln!(s, "\n### Skipped\n");
+            for k in &c.skipped {
+                let missing: Vec<String> = k.missing.iter().map(|e| e.to_string()).collect();
+                let _ = writeln!(
+                    s,
+                    "- {} · {}: needs {}, which `--engines` left out",
+                    cell(&k.tolerance.pair()),
+                    cell(&k.tolerance.label()),
+                    cell(&missing.join(", "))
+                );
+            }
+        }
+        let notes: Vec<String> = {
+            let mut v: Vec<String> = c
                 .checks
                 .iter()
-                .map(|k| k.source.as_str())
-                .filter(|src| table::source_kind(src) == "stored")
+                .filter(|k| k.source.kind() == "stored")
+                .map(|k| k.source_text())
                 .collect();
             v.sort_unstable();
             v.dedup();
             v
         };
         for n in notes {
-            let _ = writeln!(s, "\nNote: {}", cell(n));
+            let _ = writeln!(s, "\nNote: {}", cell(&n));
         }
     }
     s

@@ -8,16 +8,20 @@
 //! | `report.md` | merge requests, CI job summaries | the same tables, no plots |
 //! | `summary.json` | programs | schema `crossdem.verify/1`, see [`schema`] and `docs/verify-summary.schema.json` |
 //! | `junit.xml` | CI test reports | one test case per check, see [`junit`] |
+//! | `verify.json` | scripts | every check as a flat record, see [`console`] |
 //!
-//! The tables are built once ([`table`]) and rendered by both the HTML and the Markdown writer.
+//! Every writer renders the typed [`crate::verify::Check`]s: the tolerance, the sources and a
+//! column's |Δ| series come with each check, so no writer parses another's text. The tables
+//! are built once ([`table`]) and rendered by both the HTML and the Markdown writer; the
+//! console's lines are [`console`]'s.
 
+pub mod console;
 pub mod html;
 pub mod junit;
 pub mod markdown;
 pub mod plot;
 pub mod schema;
 pub mod table;
-pub mod tolerance;
 
 pub use schema::{CaseSummary, CheckSummary, EngineError, EngineSummary, Verdict, VerifySummary};
 
@@ -26,8 +30,8 @@ use crate::trace::write_atomic;
 use crate::verify::VerifyReport;
 use std::path::Path;
 
-/// Writes `report.html`, `report.md`, `summary.json` and `junit.xml` into `out` (created if
-/// missing), each atomically (a temporary file renamed into place).
+/// Writes `report.html`, `report.md`, `summary.json`, `junit.xml` and `verify.json` into `out`
+/// (created if missing), each atomically (a temporary file renamed into place).
 pub fn write_all(out: &Path, report: &VerifyReport) -> Result<()> {
     write_atomic(&out.join("report.html"), html::render(report).as_bytes())?;
     write_atomic(&out.join("report.md"), markdown::render(report).as_bytes())?;
@@ -35,5 +39,9 @@ pub fn write_all(out: &Path, report: &VerifyReport) -> Result<()> {
         .expect("the summary serialises");
     write_atomic(&out.join("summary.json"), format!("{json}\n").as_bytes())?;
     write_atomic(&out.join("junit.xml"), junit::render(report).as_bytes())?;
+    write_atomic(
+        &out.join("verify.json"),
+        console::verify_json(report).as_bytes(),
+    )?;
     Ok(())
 }

@@ -8,7 +8,7 @@
 //! A field changes meaning, or one is removed, only with a new schema identifier
 //! (`crossdem.verify/2`, …).
 
-use crate::verify::{CaseResult, Check, EngineResult, VerifyReport};
+use crate::verify::{CaseResult, Check, Obtained, VerifyReport};
 use serde::{Deserialize, Serialize};
 
 /// The schema identifier written in [`VerifySummary::schema`].
@@ -149,7 +149,7 @@ impl CaseSummary {
                 .errors
                 .iter()
                 .map(|(engine, error)| EngineError {
-                    engine: engine.clone(),
+                    engine: engine.to_string(),
                     error: error.clone(),
                 })
                 .collect(),
@@ -158,10 +158,10 @@ impl CaseSummary {
 }
 
 impl EngineSummary {
-    fn from_engine(e: &EngineResult) -> EngineSummary {
+    fn from_engine(e: &Obtained) -> EngineSummary {
         EngineSummary {
-            engine: e.engine.clone(),
-            source: e.source.clone(),
+            engine: e.engine.to_string(),
+            source: e.source.to_string(),
             version: e.version.clone(),
             dt: e.summary.run.dt,
             dt_over_critical: e.summary.run.dt_over_critical,
@@ -179,17 +179,17 @@ fn finite(v: Option<f64>) -> Option<f64> {
 impl CheckSummary {
     fn from_check(c: &Check) -> CheckSummary {
         CheckSummary {
-            metric: c.metric.clone(),
-            pair: c.pair.clone(),
-            source: c.source.clone(),
+            metric: c.label(),
+            pair: c.pair(),
+            source: c.source_text(),
             value: finite(c.value),
             reference: finite(c.reference),
             difference: finite(c.difference),
-            tolerance: c.tolerance.clone(),
+            tolerance: c.tolerance_text(),
             first_exceeded_at: finite(c.first_exceeded_at),
-            expected_disagreement: c.expected_disagreement,
+            expected_disagreement: c.tolerance.expected_disagreement,
             verdict: if c.pass { Verdict::Pass } else { Verdict::Fail },
-            reason: c.reason.clone(),
+            reason: c.tolerance.reason.clone(),
         }
     }
 }

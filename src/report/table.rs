@@ -1,8 +1,8 @@
 //! The report's tables, built once and rendered twice (HTML and Markdown), so the two reports
 //! can never disagree about a number.
 
-use super::tolerance;
-use crate::verify::{CaseResult, Check, EngineResult, VerifyReport};
+use crate::reference::Source;
+use crate::verify::{CaseResult, Check, Obtained, VerifyReport};
 
 /// How a row (or a case) came out.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -110,23 +110,18 @@ pub fn percent(u: f64) -> String {
     }
 }
 
-/// `live`, `stored` or `error`: the first word of a source text.
-pub fn source_kind(source: &str) -> &'static str {
-    if source.starts_with("stored") {
-        "stored"
-    } else if source.starts_with("error") {
-        "error"
-    } else if source == "live" {
-        "live"
-    } else {
-        "other"
+/// `live` or `stored`: how an engine's results were obtained.
+pub fn source_kind(source: &Source) -> &'static str {
+    match source {
+        Source::Live => "live",
+        Source::Stored { .. } => "stored",
     }
 }
 
 pub fn check_status(c: &Check) -> Status {
     if c.pass {
         Status::Pass
-    } else if source_kind(&c.source) == "error" {
+    } else if c.source.is_error() {
         Status::Error
     } else {
         Status::Fail
@@ -189,12 +184,12 @@ pub fn overview(report: &VerifyReport) -> Table {
     }
 }
 
-fn engine_row(e: &EngineResult) -> Row {
+fn engine_row(e: &Obtained) -> Row {
     let r = &e.summary.run;
     Row {
         cells: vec![
-            Cell::new(&e.engine),
-            Cell::new(&e.source),
+            Cell::new(e.engine.to_string()),
+            Cell::new(e.source.to_string()),
             Cell::new(&e.version),
             Cell::new(format!("{:e}", r.dt)),
             Cell::new(format!("{:.4}", r.dt_over_critical)),
@@ -230,28 +225,25 @@ pub fn checks(c: &CaseResult) -> Table {
         .iter()
         .map(|k| {
             let status = check_status(k);
+            let text = k.source_text();
             let source = Cell {
-                title: (k.source != "live").then(|| k.source.clone()),
-                ..Cell::new(source_kind(&k.source))
+                title: (text != "live").then_some(text),
+                ..Cell::new(k.source.kind())
             };
-            let series = tolerance::diff_series(c, k);
-            let used = tolerance::used(k, series.as_ref()).map_or("—".into(), percent);
-            let exceeded = k
-                .first_exceeded_at
-                .or(series.and_then(|s| s.first_exceeded));
+            let used = k.used().map_or("—".into(), percent);
             Row {
                 cells: vec![
                     Cell::new(status.word()),
-                    Cell::new(&k.metric),
-                    Cell::new(&k.pair),
+                    Cell::new(k.label()),
+                    Cell::new(k.pair()),
                     source,
                     Cell::new(num(k.value)),
                     Cell::new(num(k.reference)),
                     Cell::new(short(k.difference)),
-                    Cell::new(&k.tolerance),
+                    Cell::new(k.tolerance_text()),
                     Cell::new(used),
-                    Cell::new(exceeded.map_or("—".into(), time)),
-                    Cell::new(&k.reason),
+                    Cell::new(k.first_exceeded_at.map_or("—".into(), time)),
+                    Cell::new(&k.tolerance.reason),
                 ],
                 status: Some(status),
             }

@@ -1,0 +1,529 @@
+//! `crossdem verify`: every case's declared tolerances, checked.
+//!
+//! Each case goes through three steps: [`plan`] (which of its resolved tolerances the chosen
+//! engines allow, and why the others are skipped), obtain (every engine the plan needs: the
+//! core and the core under another engine's conventions live, an external engine live where it
+//! is installed and from `reference/` where it is not, the exact solution where there is one)
+//! and [`check()`] (a pure function of one tolerance and its two sides). The typed [`Check`]s
+//! are what [`crate::report`] renders; nothing here writes text for a report to read back.
+
+mod check;
+mod stats;
+
+pub use check::{check, order, seed_means, Check, CheckSource, Detail, Differences};
+pub use stats::student_quantile;
+
+use crate::analytic::drop::{stack_e0, DropSolution};
+use crate::cases;
+use crate::engine::{EngineId, External};
+use crate::error::Result;
+use crate::reference::{live_or_stored, Source};
+use crate::run::{self, drop_params, Engine, RunOptions};
+use crate::scene::tolerance::{Criterion, Tolerance};
+use crate::scene::{ResolvedSummary, Setup};
+use crate::summary::Summary;
+use crate::trace::Trace;
+use rayon::prelude::*;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// Exact metric values for a scene, where physics gives them.
+pub fn analytic_metrics(setup: &Setup) -> Option<BTreeMap<String, f64>> {
+    if let Ok(p) = drop_params(setup) {
+        let sol = DropSolution::solve(p, setup.steps as f64 * setup.dt).ok()?;
+        return Some(sol.metrics());
+    }
+    if let Some(ResolvedSummary::Impact { a, b }) = &setup.summary {
+        let (a, b) = (setup.sphere_by_name(a)?, setup.sphere_by_name(b)?);
+        let rule = setup.rule(setup.spheres[a].material, setup.spheres[b].material)?;
+        // Gross sliding: the slider holds |f_t| = μ·f_n at every step.
+        let mu = rule.tangential?.mu;
+        return Some(BTreeMap::from([("impulse_ratio".to_string(), mu)]));
+    }
+    if let Some(ResolvedSummary::Rolling { body, plane }) = &setup.summary {
+        return rolling_constant_torque(setup, body, plane);
+    }
+    if let Some(ResolvedSummary::Stack { .. }) = &setup.summary {
+        let g = -setup.gravity.z;
+        let m: Vec<f64> = setup.spheres.iter().map(|s| s.mass).collect();
+        let z: Vec<f64> = setup.spheres.iter().map(|s| s.position.z).collect();
+        return Some(BTreeMap::from([("e0".to_string(), stack_e0(&m, &z, g))]));
+    }
+    None
+}
+
+/// A sphere rolling on a plane at its static overlap δs, the rolling moment at its cap
+/// μ_r·R·m·g throughout: rolling without slip about the contact point at r_c from the centre
+/// (R − δs/2, or R − δs with that torque-arm convention),
+/// a = −μ_r·R·m·g·r_c/(I + m·r_c²), and it stops at T = v0/|a|.
+fn rolling_constant_torque(
+    setup: &Setup,
+    body: &str,
+    plane: &str,
+) -> Option<BTreeMap<String, f64>> {
+    let s = &setup.spheres[setup.sphere_by_name(body)?];
+    let p = setup.planes.iter().find(|p| p.name == plane)?;
+    let rule = setup.rule(s.material, p.material)?;
+    let mu_r = rule.rolling?.mu_r;
+    let g = -setup.gravity.dot(&p.normal);
+    let (m, r) = (s.mass, s.radius);
+    let ds = m * g / rule.kn;
+    let rc = match setup.conventions.wall_torque_arm {
+        crate::scene::WallTorqueArm::RMinusHalfDelta => r - 0.5 * ds,
+        crate::scene::WallTorqueArm::RMinusDelta => r - ds,
+    };
+    let a = -mu_r * r * m * g * rc / (s.inertia() + m * rc * rc);
+    let v0 = s.velocity.x;
+    Some(BTreeMap::from([
+        ("deceleration".to_string(), a),
+        ("stop_time".to_string(), -v0 / a),
+        ("stop_time_trend".to_string(), -v0 / a),
+    ]))
+}
+
+/// One engine's results for a case, and where they came from.
+#[derive(Debug, Clone)]
+pub struct Obtained {
+    pub engine: EngineId,
+    pub source: Source,
+    pub version: String,
+    pub trace: Trace,
+    pub summary: Summary,
+}
+
+/// A declared check the chosen engines did not allow.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Skipped {
+    pub tolerance: Tolerance,
+    /// The engines it needs that `--engines` left out.
+    pub missing: Vec<EngineId>,
+}
+
+/// Everything verify learnt about one case.
+#[derive(Debug, Clone)]
+pub struct CaseResult {
+    pub case: String,
+    pub description: String,
+    /// crossdem first, then analytic (if it has a trace), then the other engines the
+    /// tolerances name.
+    pub engines: Vec<Obtained>,
+    pub checks: Vec<Check>,
+    /// Checks `--engines` left out.
+    pub skipped: Vec<Skipped>,
+    /// Engines that could not be obtained, with the error.
+    pub errors: Vec<(EngineId, String)>,
+}
+
+/// The whole verification run, input to the reports.
+#[derive(Debug, Clone)]
+pub struct VerifyReport {
+    pub crossdem_version: String,
+    pub cases: Vec<CaseResult>,
+}
+
+impl VerifyReport {
+    pub fn checks(&self) -> impl Iterator<Item = &Check> {
+        self.cases.iter().flat_map(|c| c.checks.iter())
+    }
+    pub fn skipped(&self) -> impl Iterator<Item = &Skipped> {
+        self.cases.iter().flat_map(|c| c.skipped.iter())
+    }
+    /// 0 all within tolerance, 1 a check out of tolerance, 2 an engine error.
+    pub fn exit_code(&self) -> u8 {
+        if self.cases.iter().any(|c| !c.errors.is_empty()) {
+            2
+        } else if self.checks().any(|c| !c.pass) {
+            1
+        } else {
+            0
+        }
+    }
+}
+
+/// What verify will do for one case: the tolerances to check, those skipped, and the engines
+/// the checks need beside the core (in the order they are first named).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plan {
+    pub checks: Vec<Tolerance>,
+    pub skipped: Vec<Skipped>,
+    pub engines: Vec<EngineId>,
+}
+
+/// The plan for `setup` with the engines `wanted` (every engine if empty). The core is always
+/// wanted, under any engine's conventions: it is what is verified.
+pub fn plan(setup: &Setup, wanted: &[EngineId]) -> Plan {
+    let ok = |e: EngineId| wanted.is_empty() || e.is_core() || wanted.contains(&e);
+    let mut p = Plan {
+        checks: Vec::new(),
+        skipped: Vec::new(),
+        engines: Vec::new(),
+    };
+    for t in &setup.tolerances {
+        // An order runs its own ladder in its engine; it needs no other side obtained.
+        let order = matches!(t.criterion, Criterion::Order(_));
+        let missing: Vec<EngineId> = t.engines().filter(|e| !ok(*e)).collect();
+        if !missing.is_empty() {
+            p.skipped.push(Skipped {
+                tolerance: t.clone(),
+                missing,
+            });
+            continue;
+        }
+        for e in t.engines().filter(|e| *e != EngineId::Crossdem && !order) {
+            if !p.engines.contains(&e) {
+                p.engines.push(e);
+            }
+        }
+        p.checks.push(t.clone());
+    }
+    p
+}
+
+/// The runner of an external engine.
+fn runner(e: External) -> Engine {
+    match e {
+        External::Yade => Engine::Yade,
+        External::Liggghts => Engine::Liggghts,
+    }
+}
+
+/// Obtains one engine's results for `setup` (never the core's own, which the caller has).
+fn obtain(
+    setup: &Setup,
+    engine: EngineId,
+    core: &Obtained,
+    opts: &RunOptions,
+    references: &Path,
+) -> std::result::Result<Obtained, String> {
+    let live = |(trace, summary): (Trace, Summary), version: String| Obtained {
+        engine,
+        source: Source::Live,
+        version,
+        trace,
+        summary,
+    };
+    match engine {
+        EngineId::Crossdem => Ok(core.clone()),
+        // The core as another engine runs live, like the core itself.
+        EngineId::CrossdemAs(e) => run::run_core_as(setup, runner(e), opts)
+            .map(|r| {
+                live(
+                    r,
+                    format!("{} (conventions of {e})", env!("CARGO_PKG_VERSION")),
+                )
+            })
+            .map_err(|e| e.to_string()),
+        EngineId::Analytic => Ok(exact(setup, core)),
+        EngineId::External(e) => live_or_stored(setup, runner(e), opts, references)
+            .map(|o| Obtained {
+                engine,
+                source: o.source,
+                version: o.provenance.as_ref().map_or("unknown".into(), |p| {
+                    format!("{} ({})", p.engine_version, p.variant)
+                }),
+                trace: o.trace,
+                summary: o.summary,
+            })
+            .map_err(|e| e.to_string()),
+    }
+}
+
+/// The exact solution's side: the drop solution's trace and summary where it applies, else
+/// no trace and the exact metrics physics gives ([`analytic_metrics`]; none where it gives
+/// none, so a comparison has nothing to compare with and fails saying so).
+fn exact(setup: &Setup, core: &Obtained) -> Obtained {
+    let (trace, mut summary) = match run::run_analytic(setup) {
+        Ok(r) => r,
+        Err(_) => (
+            Trace::new(&[("t".into(), "s".into())]),
+            core.summary.clone(),
+        ),
+    };
+    summary.run.engine = "analytic".into();
+    summary.exact = analytic_metrics(setup).unwrap_or_default();
+    Obtained {
+        engine: EngineId::Analytic,
+        source: Source::Live,
+        version: "exact".into(),
+        trace,
+        summary,
+    }
+}
+
+/// Runs one case and checks its plan; writes each run's outputs under `out/<case>/`.
+fn verify_case(
+    name: &str,
+    out: &Path,
+    opts: &RunOptions,
+    references: &Path,
+    wanted: &[EngineId],
+) -> Result<CaseResult> {
+    let setup = cases::load_with(name, &opts.limits)?;
+    let dir = crate::lifecycle::confined(out, &setup.name)?;
+    let plan = plan(&setup, wanted);
+    let (trace, summary) = match run::run_core(&setup, opts) {
+        Ok(core) => core,
+        // The core failing one case (a diverging run) is that case's error; the others go on.
+        Err(e) => return Ok(failed_case(&setup, plan, &e.to_string())),
+    };
+    run::write_outputs(&dir, &trace, &summary)?;
+    let core = Obtained {
+        engine: EngineId::Crossdem,
+        source: Source::Live,
+        version: env!("CARGO_PKG_VERSION").into(),
+        trace,
+        summary,
+    };
+    let mut engines = vec![core.clone()];
+    let mut errors = Vec::new();
+    let mut sides: BTreeMap<EngineId, std::result::Result<Obtained, String>> = BTreeMap::new();
+    sides.insert(EngineId::Crossdem, Ok(core.clone()));
+    // The drop solution's trace is shown beside the others whenever analytic is wanted.
+    let mut needed = plan.engines.clone();
+    let analytic_wanted = wanted.is_empty() || wanted.contains(&EngineId::Analytic);
+    if drop_params(&setup).is_ok() && analytic_wanted && !needed.contains(&EngineId::Analytic) {
+        needed.insert(0, EngineId::Analytic);
+    }
+    needed.sort_by_key(|e| (*e != EngineId::Analytic, e.to_string()));
+    for e in needed {
+        let got = obtain(&setup, e, &core, opts, references);
+        match &got {
+            Ok(o) if !o.trace.is_empty() => {
+                run::write_outputs(&dir, &o.trace, &o.summary)?;
+                engines.push(o.clone());
+            }
+            Ok(_) => {}
+            Err(why) => errors.push((e, why.clone())),
+        }
+        sides.insert(e, got);
+    }
+    let checks = plan
+        .checks
+        .iter()
+        .map(|t| check_planned(&setup, t, &sides, opts))
+        .collect();
+    Ok(CaseResult {
+        case: setup.name.clone(),
+        description: setup.description.clone(),
+        engines,
+        checks,
+        skipped: plan.skipped,
+        errors,
+    })
+}
+
+/// One planned tolerance: an order on its ladder, any other on its two obtained sides (an
+/// engine that crashed or whose reference is missing fails its checks with the reason).
+fn check_planned(
+    setup: &Setup,
+    t: &Tolerance,
+    sides: &BTreeMap<EngineId, std::result::Result<Obtained, String>>,
+    opts: &RunOptions,
+) -> Check {
+    if matches!(t.criterion, Criterion::Order(_)) {
+        let start = std::time::Instant::now();
+        let mut c = order(&setup.name, t, ladder(setup, t, opts));
+        c.time_s = start.elapsed().as_secs_f64();
+        return c;
+    }
+    let side = |e: EngineId| match sides.get(&e) {
+        Some(Ok(o)) => Ok(o),
+        Some(Err(why)) => Err(why.clone()),
+        None => Err(format!("{e} was not obtained")),
+    };
+    match (side(t.of), side(t.against.unwrap_or(t.of))) {
+        (Ok(a), Ok(b)) => Check {
+            case: setup.name.clone(),
+            ..check(t, a, b)
+        },
+        (Err(e), _) | (_, Err(e)) => Check::unevaluated(&setup.name, t, CheckSource::Error(e)),
+    }
+}
+
+/// Runs an order tolerance's ladder ([`crate::converge`]) and fits the metric's order: the
+/// order and the range of the successive halvings', or why there is none.
+fn ladder(
+    setup: &Setup,
+    t: &Tolerance,
+    opts: &RunOptions,
+) -> std::result::Result<(f64, f64, f64), String> {
+    let (Criterion::Order(l), Some(m)) = (&t.criterion, t.metric()) else {
+        return Err(format!("`{}` is not an order", t.label()));
+    };
+    let engine = match t.of {
+        EngineId::External(e) => runner(e),
+        _ => Engine::Crossdem,
+    };
+    let mut dts = l.dts.clone();
+    dts.sort_by(|a, b| b.total_cmp(a));
+    let plan = crate::converge::Plan {
+        engines: vec![engine],
+        variants: vec![crate::scene::Integrator::Default],
+        dts,
+        phases: l.phases,
+        duration: l.duration,
+        metrics: vec![m.to_string()],
+    };
+    let opts = RunOptions {
+        threads: Some(1),
+        trace_file: None,
+        ..opts.clone()
+    };
+    let runs = crate::converge::run_plan(setup, &plan, &opts, |_| {}).map_err(|e| e.to_string())?;
+    if let Some(f) = runs.iter().find_map(|r| r.failed.as_ref()) {
+        return Err(f.to_string());
+    }
+    let (_, _, fits) = crate::converge::analyse(&runs, &plan);
+    fits.iter()
+        .find(|f| f.metric == m)
+        .map(|f| (f.order, f.order_lo, f.order_hi))
+        .ok_or_else(|| {
+            format!("no order for `{m}`: the metric has no value or no reference on this ladder")
+        })
+}
+
+/// A case whose core run failed: every planned check is an error naming it.
+fn failed_case(setup: &Setup, plan: Plan, error: &str) -> CaseResult {
+    let source = CheckSource::Error(format!("crossdem: {error}"));
+    CaseResult {
+        case: setup.name.clone(),
+        description: setup.description.clone(),
+        engines: Vec::new(),
+        checks: plan
+            .checks
+            .iter()
+            .map(|t| Check::unevaluated(&setup.name, t, source.clone()))
+            .collect(),
+        skipped: plan.skipped,
+        errors: vec![(EngineId::Crossdem, error.to_string())],
+    }
+}
+
+/// The stored references: `./reference` when run from a checkout, else the crate's own.
+pub fn default_references() -> std::path::PathBuf {
+    if Path::new("reference").is_dir() {
+        Path::new("reference").to_path_buf()
+    } else {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("reference")
+    }
+}
+
+/// Runs the named cases (all canonical ones if empty) with the named engines (all if empty) and
+/// checks every declared tolerance whose engines are among them.
+pub fn verify(
+    names: &[String],
+    out: &Path,
+    opts: &RunOptions,
+    references: &Path,
+    engines: &[String],
+) -> Result<VerifyReport> {
+    let wanted = engines
+        .iter()
+        .map(|e| match e.parse::<EngineId>() {
+            Ok(id @ (EngineId::Crossdem | EngineId::Analytic | EngineId::External(_))) => Ok(id),
+            _ => Err(crate::Error::Usage(format!(
+                "--engines: unknown engine `{e}`; choose from crossdem, yade, liggghts, analytic"
+            ))),
+        })
+        .collect::<Result<Vec<EngineId>>>()?;
+    let names: Vec<String> = if names.is_empty() {
+        cases::default_names(false)
+    } else {
+        names.to_vec()
+    };
+    // Independent cases run in parallel; each case's own engines run one after another.
+    let bar = if opts.progress && std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+        let pb = indicatif::ProgressBar::new(names.len() as u64);
+        pb.set_style(
+            indicatif::ProgressStyle::with_template("verify [{bar:30}] {pos}/{len} cases {msg}")
+                .expect("static template")
+                .progress_chars("=> "),
+        );
+        pb
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    let inner = RunOptions {
+        progress: false,
+        ..opts.clone()
+    };
+    let results: Vec<Result<CaseResult>> = names
+        .par_iter()
+        .map(|name| {
+            let r = verify_case(name, out, &inner, references, &wanted);
+            bar.inc(1);
+            bar.set_message(name.clone());
+            r
+        })
+        .collect();
+    bar.finish_and_clear();
+    let mut report = VerifyReport {
+        crossdem_version: env!("CARGO_PKG_VERSION").into(),
+        cases: Vec::new(),
+    };
+    for r in results {
+        report.cases.push(r?);
+    }
+    ensemble_checks(&mut report);
+    Ok(report)
+}
+
+/// The checks of every case that declares an `[ensemble]` whose members all ran: per engine
+/// and metric, the mean over the members against the core's mean (see
+/// [`crate::scene::format::EnsembleSpec`]). Appended to the declaring case.
+fn ensemble_checks(report: &mut VerifyReport) {
+    let mut added: Vec<(usize, Check)> = Vec::new();
+    for (ci, case) in report.cases.iter().enumerate() {
+        let Ok(setup) = cases::load(&case.case) else {
+            continue;
+        };
+        let Some(en) = &setup.ensemble else {
+            continue;
+        };
+        let members: Vec<&CaseResult> = en
+            .members
+            .iter()
+            .filter_map(|m| report.cases.iter().find(|c| &c.case == m))
+            .collect();
+        if members.len() != en.members.len() {
+            continue; // not all seeds were asked for
+        }
+        // The members an engine ran (the full specimen's extra seeds may be core-only).
+        let values = |engine: EngineId, metric: &str| -> Option<(Vec<f64>, Vec<Source>)> {
+            let mut v = Vec::new();
+            let mut sources = Vec::new();
+            for m in &members {
+                if let Some(e) = m.engines.iter().find(|e| e.engine == engine) {
+                    v.push(e.summary.metrics.get(metric).copied().flatten()?);
+                    if !sources.contains(&e.source) {
+                        sources.push(e.source.clone());
+                    }
+                }
+            }
+            (!v.is_empty()).then_some((v, sources))
+        };
+        for t in &en.checks {
+            let m = t.metric().unwrap_or_default();
+            let a = values(t.of, m).map(|(v, sources)| {
+                let stored: Vec<String> = sources
+                    .iter()
+                    .filter_map(|s| match s {
+                        Source::Stored { reason } => Some(reason.clone()),
+                        Source::Live => None,
+                    })
+                    .collect();
+                let src = if stored.is_empty() {
+                    CheckSource::Live
+                } else {
+                    CheckSource::Stored(stored)
+                };
+                (v, src)
+            });
+            let b = values(EngineId::Crossdem, m).map(|(v, _)| v);
+            added.push((ci, seed_means(&case.case, t, a, b)));
+        }
+    }
+    for (ci, c) in added {
+        report.cases[ci].checks.push(c);
+    }
+}

@@ -8,7 +8,8 @@
 
 use super::columns::columns;
 use super::format::{EnsembleSpec, OrderSpec, ToleranceSpec};
-use super::text::shown;
+use super::text::{shown, Num};
+use super::validate::Checker;
 use super::{ResolvedSummary, Setup};
 use crate::compare::Bound;
 use crate::engine::{EngineId, External};
@@ -316,6 +317,140 @@ impl Names<'_> {
             )),
         }
     }
+}
+
+/// The form of every `[[tolerances]]` entry (which fields go together, numbers in range, a
+/// reason given); the names are checked by [`resolve`], once the scene is validated.
+pub(super) fn check_format(c: &Checker, specs: &[ToleranceSpec]) -> Result<(), SceneError> {
+    for (i, t) in specs.iter().enumerate() {
+        let p = format!("tolerances[{i}]");
+        if let Some(o) = &t.order {
+            check_order(c, &p, t, o)?;
+            continue;
+        }
+        match (&t.metric, &t.quantity) {
+            (Some(m), None) if m.trim().is_empty() => {
+                return Err(c.err(
+                    format!("{p}.metric"),
+                    "must not be empty; name a metric of the case's summary",
+                ))
+            }
+            (Some(_), None) => {}
+            (None, Some(q)) => {
+                if q.trim().is_empty() {
+                    return Err(c.err(
+                        format!("{p}.quantity"),
+                        "must not be empty; name a trace column",
+                    ));
+                }
+                if t.against.is_none() {
+                    return Err(c.err(
+                        format!("{p}.against"),
+                        "a quantity is compared with another engine: give `against`",
+                    ));
+                }
+            }
+            _ => return Err(c.err(
+                p.clone(),
+                "give exactly one of `metric` (a summary value) and `quantity` (a trace column)",
+            )),
+        }
+        if t.of.is_some() && t.against.as_deref() == Some("analytic") {
+            return Err(c.err(
+                format!("{p}.of"),
+                "comparisons against `analytic` are made for crossdem only",
+            ));
+        }
+        if let Some(d) = t.growth_decade_s {
+            c.positive(&format!("{p}.growth_decade_s"), d, "s")?;
+            if t.quantity.is_none() {
+                return Err(c.err(
+                    format!("{p}.growth_decade_s"),
+                    "a growing bound applies to a quantity (a trace column), not a metric",
+                ));
+            }
+        }
+        if let Some([a, b]) = t.window {
+            if !(a.is_finite() && b.is_finite() && a <= b) {
+                return Err(c.err(
+                    format!("{p}.window"),
+                    format!(
+                        "must be [t0, t1] with t0 ≤ t1, finite, in s; got [{}, {}]",
+                        Num(a),
+                        Num(b)
+                    ),
+                ));
+            }
+        }
+        if t.reason.trim().is_empty() {
+            return Err(c.err(
+                format!("{p}.reason"),
+                "every tolerance needs a written reason",
+            ));
+        }
+        for (k, v) in [("abs", t.abs), ("rel", t.rel), ("max", t.max)] {
+            if let Some(v) = v {
+                c.non_negative(&format!("{p}.{k}"), v, "")?;
+            }
+        }
+        match (&t.against, t.max) {
+            (None, Some(_)) => {}
+            (Some(_), None) => {
+                if t.abs.is_none() && t.rel.is_none() {
+                    return Err(c.err(format!("{p}.abs"), "a comparison needs `abs` and/or `rel`"));
+                }
+            }
+            _ => {
+                return Err(c.err(
+                    p.to_string(),
+                    "give either `max` (a bound on the metric) or `against` with `abs`/`rel`",
+                ))
+            }
+        }
+    }
+
+    Ok(())
+}
+
+/// An `order` tolerance: a ladder of 2 to 16 positive dts, 1 to 64 phases, a finite expected
+/// order and a positive `within`; no metric/quantity bound beside it.
+fn check_order(c: &Checker, p: &str, t: &ToleranceSpec, o: &OrderSpec) -> Result<(), SceneError> {
+    if t.metric.is_some()
+        || t.quantity.is_some()
+        || t.against.is_some()
+        || t.of.is_some()
+        || t.abs.is_some()
+        || t.rel.is_some()
+        || t.max.is_some()
+    {
+        return Err(c.err(
+            p,
+            "an `order` tolerance stands alone: give its metric inside it, and no \
+             metric/quantity/against/of/abs/rel/max beside it",
+        ));
+    }
+    if o.metric.trim().is_empty() {
+        return Err(c.err(format!("{p}.order.metric"), "must not be empty"));
+    }
+    if !o.expected.is_finite() {
+        return Err(c.err(format!("{p}.order.expected"), "must be a finite order"));
+    }
+    if !(o.within.is_finite() && o.within > 0.0) {
+        return Err(c.err(format!("{p}.order.within"), "must be a finite number > 0"));
+    }
+    if !(2..=16).contains(&o.dts.len()) || o.dts.iter().any(|d| !(d.is_finite() && *d > 0.0)) {
+        return Err(c.err(
+            format!("{p}.order.dts"),
+            "must list 2 to 16 time steps, each a finite number > 0 s",
+        ));
+    }
+    if !(1..=64).contains(&o.phases) {
+        return Err(c.err(format!("{p}.order.phases"), "must be in 1..=64"));
+    }
+    if let Some(d) = o.duration {
+        c.positive(&format!("{p}.order.duration"), d, "s")?;
+    }
+    Ok(())
 }
 
 /// Every `[[tolerances]]` entry of `specs`, resolved against the validated scene.

@@ -224,52 +224,6 @@ impl Setup {
     }
 }
 
-/// An `order` tolerance: a ladder of 2 to 16 positive dts, 1 to 64 phases, a finite expected
-/// order and a positive `within`; no metric/quantity bound beside it.
-fn check_order(
-    c: &Checker,
-    p: &str,
-    t: &crate::scene::format::ToleranceSpec,
-    o: &crate::scene::format::OrderSpec,
-) -> Result<(), SceneError> {
-    if t.metric.is_some()
-        || t.quantity.is_some()
-        || t.against.is_some()
-        || t.of.is_some()
-        || t.abs.is_some()
-        || t.rel.is_some()
-        || t.max.is_some()
-    {
-        return Err(c.err(
-            p,
-            "an `order` tolerance stands alone: give its metric inside it, and no \
-             metric/quantity/against/of/abs/rel/max beside it",
-        ));
-    }
-    if o.metric.trim().is_empty() {
-        return Err(c.err(format!("{p}.order.metric"), "must not be empty"));
-    }
-    if !o.expected.is_finite() {
-        return Err(c.err(format!("{p}.order.expected"), "must be a finite order"));
-    }
-    if !(o.within.is_finite() && o.within > 0.0) {
-        return Err(c.err(format!("{p}.order.within"), "must be a finite number > 0"));
-    }
-    if !(2..=16).contains(&o.dts.len()) || o.dts.iter().any(|d| !(d.is_finite() && *d > 0.0)) {
-        return Err(c.err(
-            format!("{p}.order.dts"),
-            "must list 2 to 16 time steps, each a finite number > 0 s",
-        ));
-    }
-    if !(1..=64).contains(&o.phases) {
-        return Err(c.err(format!("{p}.order.phases"), "must be in 1..=64"));
-    }
-    if let Some(d) = o.duration {
-        c.positive(&format!("{p}.order.duration"), d, "s")?;
-    }
-    Ok(())
-}
-
 /// The summary needs `body` tracked with `fields`.
 fn need_fields(
     c: &Checker,
@@ -307,26 +261,26 @@ fn need_fields(
     }
 }
 
-struct Checker<'a> {
+pub(super) struct Checker<'a> {
     file: &'a Path,
 }
 
 impl Checker<'_> {
-    fn err(&self, field: impl Into<String>, message: impl Into<String>) -> SceneError {
+    pub(super) fn err(&self, field: impl Into<String>, message: impl Into<String>) -> SceneError {
         SceneError {
             file: self.file.to_path_buf(),
             field: field.into(),
             message: message.into(),
         }
     }
-    fn finite(&self, field: &str, v: f64) -> Result<f64, SceneError> {
+    pub(super) fn finite(&self, field: &str, v: f64) -> Result<f64, SceneError> {
         if v.is_finite() {
             Ok(v)
         } else {
             Err(self.err(field, format!("must be a finite number, got {}", Num(v))))
         }
     }
-    fn positive(&self, field: &str, v: f64, unit: &str) -> Result<f64, SceneError> {
+    pub(super) fn positive(&self, field: &str, v: f64, unit: &str) -> Result<f64, SceneError> {
         if v.is_finite() && v > 0.0 {
             Ok(v)
         } else {
@@ -336,7 +290,7 @@ impl Checker<'_> {
             ))
         }
     }
-    fn non_negative(&self, field: &str, v: f64, unit: &str) -> Result<f64, SceneError> {
+    pub(super) fn non_negative(&self, field: &str, v: f64, unit: &str) -> Result<f64, SceneError> {
         if v.is_finite() && v >= 0.0 {
             Ok(v)
         } else {
@@ -347,10 +301,10 @@ impl Checker<'_> {
         }
     }
     /// A name of something in the scene: see [`super::text::NAME_PATTERN`].
-    fn name(&self, field: &str, s: &str) -> Result<(), SceneError> {
+    pub(super) fn name(&self, field: &str, s: &str) -> Result<(), SceneError> {
         check_name(s).map_err(|m| self.err(field, m))
     }
-    fn vec3(&self, field: &str, v: Vec3) -> Result<Vector3<f64>, SceneError> {
+    pub(super) fn vec3(&self, field: &str, v: Vec3) -> Result<Vector3<f64>, SceneError> {
         for (i, c) in v.iter().enumerate() {
             self.finite(&format!("{field}[{i}]"), *c)?;
         }
@@ -1085,92 +1039,7 @@ pub(super) fn validate(
         }
     };
 
-    for (i, t) in f.tolerances.iter().enumerate() {
-        let p = format!("tolerances[{i}]");
-        if let Some(o) = &t.order {
-            check_order(&c, &p, t, o)?;
-            continue;
-        }
-        match (&t.metric, &t.quantity) {
-            (Some(m), None) if m.trim().is_empty() => {
-                return Err(c.err(
-                    format!("{p}.metric"),
-                    "must not be empty; name a metric of the case's summary",
-                ))
-            }
-            (Some(_), None) => {}
-            (None, Some(q)) => {
-                if q.trim().is_empty() {
-                    return Err(c.err(
-                        format!("{p}.quantity"),
-                        "must not be empty; name a trace column",
-                    ));
-                }
-                if t.against.is_none() {
-                    return Err(c.err(
-                        format!("{p}.against"),
-                        "a quantity is compared with another engine: give `against`",
-                    ));
-                }
-            }
-            _ => return Err(c.err(
-                p.clone(),
-                "give exactly one of `metric` (a summary value) and `quantity` (a trace column)",
-            )),
-        }
-        if t.of.is_some() && t.against.as_deref() == Some("analytic") {
-            return Err(c.err(
-                format!("{p}.of"),
-                "comparisons against `analytic` are made for crossdem only",
-            ));
-        }
-        if let Some(d) = t.growth_decade_s {
-            c.positive(&format!("{p}.growth_decade_s"), d, "s")?;
-            if t.quantity.is_none() {
-                return Err(c.err(
-                    format!("{p}.growth_decade_s"),
-                    "a growing bound applies to a quantity (a trace column), not a metric",
-                ));
-            }
-        }
-        if let Some([a, b]) = t.window {
-            if !(a.is_finite() && b.is_finite() && a <= b) {
-                return Err(c.err(
-                    format!("{p}.window"),
-                    format!(
-                        "must be [t0, t1] with t0 ≤ t1, finite, in s; got [{}, {}]",
-                        Num(a),
-                        Num(b)
-                    ),
-                ));
-            }
-        }
-        if t.reason.trim().is_empty() {
-            return Err(c.err(
-                format!("{p}.reason"),
-                "every tolerance needs a written reason",
-            ));
-        }
-        for (k, v) in [("abs", t.abs), ("rel", t.rel), ("max", t.max)] {
-            if let Some(v) = v {
-                c.non_negative(&format!("{p}.{k}"), v, "")?;
-            }
-        }
-        match (&t.against, t.max) {
-            (None, Some(_)) => {}
-            (Some(_), None) => {
-                if t.abs.is_none() && t.rel.is_none() {
-                    return Err(c.err(format!("{p}.abs"), "a comparison needs `abs` and/or `rel`"));
-                }
-            }
-            _ => {
-                return Err(c.err(
-                    p.to_string(),
-                    "give either `max` (a bound on the metric) or `against` with `abs`/`rel`",
-                ))
-            }
-        }
-    }
+    tolerance::check_format(&c, &f.tolerances)?;
 
     let specimen = match &f.specimen {
         None => None,

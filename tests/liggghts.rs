@@ -677,8 +677,10 @@ fn what_liggghts_cannot_express_is_refused_with_the_reason() {
     let mut f = case_file("drop-damped");
     f.planes[0].normal = [0.0, 0.6, 0.8].into();
     f.spheres[0].position = [0.0, 0.6, 1.2].into();
-    // The drop summary measures heights along z: it needs a horizontal plane.
+    // The drop summary measures heights along z: it needs a horizontal plane. Its tolerances
+    // name its metrics, so they go with it.
     f.summary = None;
+    f.tolerances.clear();
     refused(f, "not along an axis");
 
     let mut f = case_file("drop-damped");

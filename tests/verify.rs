@@ -176,7 +176,43 @@ fn engines_flag_limits_the_checks_and_rejects_unknown_names() {
         "{text}"
     );
     assert!(text.contains("crossdem vs analytic"), "{text}");
+    // What it left out, and why.
+    for e in ["yade", "liggghts"] {
+        let want = format!("need {e}, which --engines leaves out (drop-elastic)");
+        assert!(text.contains(&want), "no `{want}` in {text}");
+    }
     let (code, text) = crossdem(&["verify", "--out", o, "--engines", "yad"], &[]);
     assert_eq!(code, Some(2), "{text}");
     assert!(text.contains("unknown engine `yad`"), "{text}");
+}
+
+/// The plan keeps the checks whose engines `--engines` allows (the core under any engine's
+/// conventions always), names the engines they need once each, and keeps every other check
+/// with the engine it lacked.
+#[test]
+fn the_plan_keeps_what_the_engines_allow_and_says_what_it_skips() {
+    use crossdem::engine::{EngineId, External};
+    let (yade, liggghts) = (
+        EngineId::External(External::Yade),
+        EngineId::External(External::Liggghts),
+    );
+    let s = cases::load("oblique-slide").unwrap();
+    let p = crossdem::verify::plan(&s, &[yade]);
+    assert_eq!(p.checks.len() + p.skipped.len(), s.tolerances.len());
+    assert!(!p.skipped.is_empty());
+    // Only yade was asked for: liggghts and the exact solution are left out.
+    let analytic = EngineId::Analytic;
+    assert!(p
+        .skipped
+        .iter()
+        .all(|k| k.missing == vec![liggghts] || k.missing == vec![analytic]));
+    assert!(p.skipped.iter().any(|k| k.missing == vec![liggghts]));
+    assert!(p.checks.iter().all(|t| t.engines().all(|e| e != liggghts)));
+    assert!(p.engines.contains(&yade) && p.engines.contains(&EngineId::CrossdemAs(External::Yade)));
+    assert!(!p.engines.contains(&liggghts));
+    let mut once = p.engines.clone();
+    once.dedup();
+    assert_eq!(once, p.engines);
+    let all = crossdem::verify::plan(&s, &[]);
+    assert!(all.skipped.is_empty() && all.checks == s.tolerances);
 }

@@ -91,8 +91,8 @@ fn skipped(report: &VerifyReport, s: &mut String) {
     for (e, (n, cases)) in by {
         let _ = writeln!(
             s,
-            "skipped: {n} check{} need {e}, which --engines leaves out ({})",
-            if n == 1 { "" } else { "s" },
+            "skipped: {n} {} {e}, which --engines leaves out ({})",
+            if n == 1 { "check needs" } else { "checks need" },
             cases.join(", ")
         );
     }

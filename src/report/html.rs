@@ -455,7 +455,12 @@ fn case_section(c: &CaseResult) -> String {
     }
     let diffs: String = c.checks.iter().filter_map(diff_figure).collect();
     if !diffs.is_empty() {
-        s.push_str("<h3>Differences of every compared pair (log scale), with the tolerance</h3>\n");
+        let _ = writeln!(
+            s,
+            "<h3 id=\"{}-differences\">Differences of every compared pair (log scale), with the \
+             tolerance</h3>",
+            esc(&table::anchor(&c.case))
+        );
         let _ = write!(s, "<div class=\"plots\">\n{diffs}</div>\n");
     }
     s.push_str("</section>\n");

@@ -241,15 +241,14 @@ pub fn metric_names(summary: Option<&ResolvedSummary>) -> Vec<String> {
 }
 
 /// The summary kind's name, for messages.
-fn kind(summary: Option<&ResolvedSummary>) -> &'static str {
+fn kind(summary: &ResolvedSummary) -> &'static str {
     match summary {
-        None => "no",
-        Some(ResolvedSummary::Drop { .. }) => "the drop",
-        Some(ResolvedSummary::Stack { .. }) => "the stack",
-        Some(ResolvedSummary::Impact { .. }) => "the impact",
-        Some(ResolvedSummary::Rolling { .. }) => "the rolling",
-        Some(ResolvedSummary::Sweep { .. }) => "the sweep",
-        Some(ResolvedSummary::Biaxial { .. }) => "the biaxial",
+        ResolvedSummary::Drop { .. } => "the drop",
+        ResolvedSummary::Stack { .. } => "the stack",
+        ResolvedSummary::Impact { .. } => "the impact",
+        ResolvedSummary::Rolling { .. } => "the rolling",
+        ResolvedSummary::Sweep { .. } => "the sweep",
+        ResolvedSummary::Biaxial { .. } => "the biaxial",
     }
 }
 
@@ -274,15 +273,14 @@ impl Names<'_> {
         if self.metrics.iter().any(|k| k == m) {
             return Ok(m.to_string());
         }
-        Err(self.err(
-            field,
-            format!(
-                "unknown metric {}: {} summary gives {}",
-                shown(m),
-                kind(self.summary),
+        let gives = match self.summary {
+            None => format!(
+                "without a [summary] a run gives only {}",
                 known(&self.metrics)
             ),
-        ))
+            Some(k) => format!("{} summary gives {}", kind(k), known(&self.metrics)),
+        };
+        Err(self.err(field, format!("unknown metric {}: {gives}", shown(m))))
     }
 
     fn column(&self, field: &str, q: &str) -> Result<String, SceneError> {

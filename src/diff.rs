@@ -1371,7 +1371,7 @@ fn contact_series(setup: &Setup, c: Set, steps: usize) -> Result<ContactSeries> 
     // A staged scene's walls move by the servo and the stages, as in `run_core`: the controller
     // reads the state of each step (every step is an output row of a prepared scene).
     let solid = specimen::solid_volume(&s);
-    let mut ctl = specimen::Controller::new(&s, &w);
+    let mut ctl = specimen::Controller::new(&s, &mut w);
     let mut drive = |w: &mut World| {
         if let (Some(c), Some(sp)) = (ctl.as_mut(), s.specimen.as_ref()) {
             let m = specimen::measure(w, sp, solid);

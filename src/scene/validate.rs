@@ -4,6 +4,7 @@ use super::format::*;
 use super::format::{ServoSpec, UntilSpec};
 use super::grid;
 use super::text::{check_name, shown, Num};
+use super::tolerance::{self, Ensemble, Tolerance};
 use crate::dem::model::{ContactRule, Damping, Rolling, Tangential};
 use crate::error::SceneError;
 use crate::stability::{PairClass, Stability};
@@ -31,17 +32,6 @@ pub const MAX_PLANES: usize = 1000;
 
 /// Most names a message lists (the defined materials after an unknown one).
 const MAX_LISTED: usize = 8;
-
-/// Engines a tolerance may compare against. `crossdem@ENGINE` is the core run under that
-/// engine's conventions (`adapters::conventions_of`).
-pub const KNOWN_ENGINES: &[&str] = &[
-    "analytic",
-    "crossdem",
-    "crossdem@yade",
-    "crossdem@liggghts",
-    "yade",
-    "liggghts",
-];
 
 #[derive(Debug, Clone)]
 pub struct Material {
@@ -153,7 +143,11 @@ pub struct Setup {
     pub stages: Vec<Stage>,
     /// The run-time guards' thresholds (`[checks]`), the same for every engine.
     pub guards: crate::guards::Thresholds,
-    /// The scene as parsed, for generators that want the original wording.
+    /// The `[[tolerances]]`, resolved: what `verify` checks.
+    pub tolerances: Vec<Tolerance>,
+    /// The `[ensemble]`, resolved.
+    pub ensemble: Option<Ensemble>,
+    /// The scene as parsed: `converge` and `diff` change a copy and validate it again.
     pub file: SceneFile,
 }
 
@@ -252,63 +246,6 @@ impl Setup {
     }
 }
 
-/// An `order` tolerance: a ladder of 2 to 16 positive dts, 1 to 64 phases, a finite expected
-/// order and a positive `within`; no metric/quantity bound beside it.
-fn check_order(
-    c: &Checker,
-    p: &str,
-    t: &crate::scene::format::ToleranceSpec,
-    o: &crate::scene::format::OrderSpec,
-) -> Result<(), SceneError> {
-    if t.metric.is_some()
-        || t.quantity.is_some()
-        || t.against.is_some()
-        || t.of.is_some()
-        || t.abs.is_some()
-        || t.rel.is_some()
-        || t.max.is_some()
-    {
-        return Err(c.err(
-            p,
-            "an `order` tolerance stands alone: give its metric inside it, and no \
-             metric/quantity/against/of/abs/rel/max beside it",
-        ));
-    }
-    if o.metric.trim().is_empty() {
-        return Err(c.err(format!("{p}.order.metric"), "must not be empty"));
-    }
-    if !o.expected.is_finite() {
-        return Err(c.err(format!("{p}.order.expected"), "must be a finite order"));
-    }
-    if !(o.within.is_finite() && o.within > 0.0) {
-        return Err(c.err(format!("{p}.order.within"), "must be a finite number > 0"));
-    }
-    if !(2..=16).contains(&o.dts.len()) || o.dts.iter().any(|d| !(d.is_finite() && *d > 0.0)) {
-        return Err(c.err(
-            format!("{p}.order.dts"),
-            "must list 2 to 16 time steps, each a finite number > 0 s",
-        ));
-    }
-    if !(1..=64).contains(&o.phases) {
-        return Err(c.err(format!("{p}.order.phases"), "must be in 1..=64"));
-    }
-    if let Some(d) = o.duration {
-        c.positive(&format!("{p}.order.duration"), d, "s")?;
-    }
-    if let Some(e) = &o.engine {
-        if !["crossdem", "yade", "liggghts"].contains(&e.as_str()) {
-            return Err(c.err(
-                format!("{p}.order.engine"),
-                format!(
-                    "unknown engine {}; one of crossdem, yade, liggghts",
-                    shown(e)
-                ),
-            ));
-        }
-    }
-    Ok(())
-}
-
 /// The summary needs `body` tracked with `fields`.
 fn need_fields(
     c: &Checker,
@@ -346,26 +283,26 @@ fn need_fields(
     }
 }
 
-struct Checker<'a> {
+pub(super) struct Checker<'a> {
     file: &'a Path,
 }
 
 impl Checker<'_> {
-    fn err(&self, field: impl Into<String>, message: impl Into<String>) -> SceneError {
+    pub(super) fn err(&self, field: impl Into<String>, message: impl Into<String>) -> SceneError {
         SceneError {
             file: self.file.to_path_buf(),
             field: field.into(),
             message: message.into(),
         }
     }
-    fn finite(&self, field: &str, v: f64) -> Result<f64, SceneError> {
+    pub(super) fn finite(&self, field: &str, v: f64) -> Result<f64, SceneError> {
         if v.is_finite() {
             Ok(v)
         } else {
             Err(self.err(field, format!("must be a finite number, got {}", Num(v))))
         }
     }
-    fn positive(&self, field: &str, v: f64, unit: &str) -> Result<f64, SceneError> {
+    pub(super) fn positive(&self, field: &str, v: f64, unit: &str) -> Result<f64, SceneError> {
         if v.is_finite() && v > 0.0 {
             Ok(v)
         } else {
@@ -375,7 +312,7 @@ impl Checker<'_> {
             ))
         }
     }
-    fn non_negative(&self, field: &str, v: f64, unit: &str) -> Result<f64, SceneError> {
+    pub(super) fn non_negative(&self, field: &str, v: f64, unit: &str) -> Result<f64, SceneError> {
         if v.is_finite() && v >= 0.0 {
             Ok(v)
         } else {
@@ -386,10 +323,10 @@ impl Checker<'_> {
         }
     }
     /// A name of something in the scene: see [`super::text::NAME_PATTERN`].
-    fn name(&self, field: &str, s: &str) -> Result<(), SceneError> {
+    pub(super) fn name(&self, field: &str, s: &str) -> Result<(), SceneError> {
         check_name(s).map_err(|m| self.err(field, m))
     }
-    fn vec3(&self, field: &str, v: Vec3) -> Result<Vector3<f64>, SceneError> {
+    pub(super) fn vec3(&self, field: &str, v: Vec3) -> Result<Vector3<f64>, SceneError> {
         for (i, c) in v.iter().enumerate() {
             self.finite(&format!("{field}[{i}]"), *c)?;
         }
@@ -1229,114 +1166,7 @@ pub(super) fn validate(
         }
     };
 
-    for (i, t) in f.tolerances.iter().enumerate() {
-        let p = format!("tolerances[{i}]");
-        if let Some(o) = &t.order {
-            check_order(&c, &p, t, o)?;
-            continue;
-        }
-        match (&t.metric, &t.quantity) {
-            (Some(m), None) if m.trim().is_empty() => {
-                return Err(c.err(
-                    format!("{p}.metric"),
-                    "must not be empty; name a metric of the case's summary",
-                ))
-            }
-            (Some(_), None) => {}
-            (None, Some(q)) => {
-                if q.trim().is_empty() {
-                    return Err(c.err(
-                        format!("{p}.quantity"),
-                        "must not be empty; name a trace column",
-                    ));
-                }
-                if t.against.is_none() {
-                    return Err(c.err(
-                        format!("{p}.against"),
-                        "a quantity is compared with another engine: give `against`",
-                    ));
-                }
-            }
-            _ => return Err(c.err(
-                p.clone(),
-                "give exactly one of `metric` (a summary value) and `quantity` (a trace column)",
-            )),
-        }
-        if let Some(of) = &t.of {
-            if of == "analytic" || !KNOWN_ENGINES.contains(&of.as_str()) {
-                return Err(c.err(
-                    format!("{p}.of"),
-                    format!(
-                        "unknown engine {}; one of {}",
-                        shown(of),
-                        KNOWN_ENGINES[1..].join(", ")
-                    ),
-                ));
-            }
-            if t.against.as_deref() == Some("analytic") {
-                return Err(c.err(
-                    format!("{p}.of"),
-                    "comparisons against `analytic` are made for crossdem only",
-                ));
-            }
-        }
-        if let Some(d) = t.growth_decade_s {
-            c.positive(&format!("{p}.growth_decade_s"), d, "s")?;
-            if t.quantity.is_none() {
-                return Err(c.err(
-                    format!("{p}.growth_decade_s"),
-                    "a growing bound applies to a quantity (a trace column), not a metric",
-                ));
-            }
-        }
-        if let Some([a, b]) = t.window {
-            if !(a.is_finite() && b.is_finite() && a <= b) {
-                return Err(c.err(
-                    format!("{p}.window"),
-                    format!(
-                        "must be [t0, t1] with t0 ≤ t1, finite, in s; got [{}, {}]",
-                        Num(a),
-                        Num(b)
-                    ),
-                ));
-            }
-        }
-        if t.reason.trim().is_empty() {
-            return Err(c.err(
-                format!("{p}.reason"),
-                "every tolerance needs a written reason",
-            ));
-        }
-        for (k, v) in [("abs", t.abs), ("rel", t.rel), ("max", t.max)] {
-            if let Some(v) = v {
-                c.non_negative(&format!("{p}.{k}"), v, "")?;
-            }
-        }
-        match (&t.against, t.max) {
-            (None, Some(_)) => {}
-            (Some(a), None) => {
-                if !KNOWN_ENGINES.contains(&a.as_str()) {
-                    return Err(c.err(
-                        format!("{p}.against"),
-                        format!(
-                            "unknown engine {}; one of {}",
-                            shown(a),
-                            KNOWN_ENGINES.join(", ")
-                        ),
-                    ));
-                }
-                if t.abs.is_none() && t.rel.is_none() {
-                    return Err(c.err(format!("{p}.abs"), "a comparison needs `abs` and/or `rel`"));
-                }
-            }
-            _ => {
-                return Err(c.err(
-                    p.to_string(),
-                    "give either `max` (a bound on the metric) or `against` with `abs`/`rel`",
-                ))
-            }
-        }
-    }
+    tolerance::check_format(&c, &f.tolerances)?;
 
     let specimen = match &f.specimen {
         None => None,
@@ -1564,7 +1394,7 @@ pub(super) fn validate(
         _ => summary,
     };
 
-    Ok(Setup {
+    let mut setup = Setup {
         name: f.name.clone(),
         description: f.description.clone(),
         source: path.to_path_buf(),
@@ -1588,8 +1418,17 @@ pub(super) fn validate(
         servo: f.servo.clone(),
         stages,
         guards,
+        tolerances: Vec::new(),
+        ensemble: None,
         file: f,
-    })
+    };
+    // Last: the names a tolerance may use are the finished scene's metrics and columns.
+    setup.tolerances = tolerance::resolve(&setup.file.tolerances, &setup, path)?;
+    setup.ensemble = match &setup.file.ensemble {
+        Some(en) => Some(tolerance::resolve_ensemble(en, &setup, path)?),
+        None => None,
+    };
+    Ok(setup)
 }
 
 /// The `[checks]` thresholds of the run-time guards, each within the range where it means

@@ -102,6 +102,30 @@ impl FromStr for EngineId {
     }
 }
 
+/// The engines this build can run: what `run --engine` and the adapters' generators take.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Engine {
+    /// The Rust core.
+    Crossdem,
+    /// The exact solution (drop cases).
+    Analytic,
+    /// YADE, through the generated Python script.
+    Yade,
+    /// LIGGGHTS, through the generated input deck.
+    Liggghts,
+}
+
+impl Engine {
+    pub fn name(self) -> &'static str {
+        match self {
+            Engine::Crossdem => "crossdem",
+            Engine::Analytic => "analytic",
+            Engine::Yade => "yade",
+            Engine::Liggghts => "liggghts",
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -12,29 +12,9 @@ use std::io::IsTerminal;
 use std::path::Path;
 use std::time::Instant;
 
-/// The engines this build can run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum Engine {
-    /// The Rust core.
-    Crossdem,
-    /// The exact solution (drop cases).
-    Analytic,
-    /// YADE, through the generated Python script.
-    Yade,
-    /// LIGGGHTS, through the generated input deck.
-    Liggghts,
-}
-
-impl Engine {
-    pub fn name(self) -> &'static str {
-        match self {
-            Engine::Crossdem => "crossdem",
-            Engine::Analytic => "analytic",
-            Engine::Yade => "yade",
-            Engine::Liggghts => "liggghts",
-        }
-    }
-}
+/// The engine a run targets; it lives in [`crate::engine`], below the adapters and the runner
+/// alike, so that the adapters need not import the runner.
+pub use crate::engine::Engine;
 
 #[derive(Debug, Clone, Default)]
 pub struct RunOptions {

@@ -25,8 +25,8 @@ use std::time::Duration;
 /// script or deck (docs/cases.md#the-contact-law; each convention's doc names the engine it
 /// mimics). What the adapter takes from the scene (YADE's plane kind follows `wall_torque_arm`)
 /// is kept.
-pub fn conventions_of(engine: crate::run::Engine, scene: Conventions) -> Option<Conventions> {
-    use crate::run::Engine;
+pub fn conventions_of(engine: crate::engine::Engine, scene: Conventions) -> Option<Conventions> {
+    use crate::engine::Engine;
     match engine {
         Engine::Yade => Some(yade::conventions(scene)),
         Engine::Liggghts => Some(liggghts::conventions(scene)),
@@ -58,7 +58,7 @@ pub fn tracked_columns(setup: &Setup) -> Vec<String> {
 /// forces, the specimen's measures but the Love–Weber stress, the kinetic energies.
 pub fn staged_columns(setup: &Setup) -> Vec<(String, String)> {
     let tracked = tracked_columns(setup);
-    crate::run::columns(setup)
+    crate::scene::columns::columns(setup)
         .into_iter()
         .filter(|(n, _)| {
             n == "t"
@@ -417,8 +417,8 @@ pub(crate) fn failure_text(f: &process::Failure) -> String {
 }
 
 /// The generated files of a scene for an external engine.
-pub fn generate(setup: &Setup, engine: crate::run::Engine) -> Result<Generated> {
-    use crate::run::Engine;
+pub fn generate(setup: &Setup, engine: crate::engine::Engine) -> Result<Generated> {
+    use crate::engine::Engine;
     if setup.staged_parameters() && matches!(engine, Engine::Yade | Engine::Liggghts) {
         return Err(Error::Unsupported {
             engine: engine.name().into(),
@@ -454,16 +454,16 @@ pub fn generate(setup: &Setup, engine: crate::run::Engine) -> Result<Generated> 
 }
 
 /// Where the committed generated files of a case and engine live.
-pub fn committed_dir(root: &Path, engine: crate::run::Engine, case: &str) -> PathBuf {
+pub fn committed_dir(root: &Path, engine: crate::engine::Engine, case: &str) -> PathBuf {
     match engine {
-        crate::run::Engine::Liggghts => root.join("liggghts_inputs").join(case),
+        crate::engine::Engine::Liggghts => root.join("liggghts_inputs").join(case),
         _ => root.join("yade_scripts").join(case),
     }
 }
 
 /// The engines whose generated files are committed.
-pub const COMMITTED_ENGINES: [crate::run::Engine; 2] =
-    [crate::run::Engine::Yade, crate::run::Engine::Liggghts];
+pub const COMMITTED_ENGINES: [crate::engine::Engine; 2] =
+    [crate::engine::Engine::Yade, crate::engine::Engine::Liggghts];
 
 /// Rewrites `yade_scripts/<case>/` and `liggghts_inputs/<case>/` for every canonical case whose
 /// scene the engine can express. Returns the files written.

@@ -564,7 +564,7 @@ pub fn plan(setup: &Setup) -> Result<Plan> {
         }
     }
     // Trace columns: the core's, less what LIGGGHTS cannot report faithfully.
-    let core_cols = crate::run::columns(setup);
+    let core_cols = crate::scene::columns::columns(setup);
     let mut omitted: Vec<String> = core_cols
         .iter()
         .map(|c| c.0.clone())

@@ -806,7 +806,7 @@ fn generate_plain(setup: &Setup) -> Result<Generated> {
         packing.push('\n');
     }
 
-    let core_cols = crate::run::columns(setup);
+    let core_cols = crate::scene::columns::columns(setup);
     let energy: Vec<&str> = core_cols
         .iter()
         .map(|c| c.0.as_str())

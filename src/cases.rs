@@ -128,6 +128,54 @@ pub const CANONICAL: &[Case] = &[
         text: include_str!("../cases/biaxial-direct.toml"),
         full: true,
     },
+    Case {
+        name: "chung-ooi-1-glass",
+        file: "cases/chung-ooi-1-glass.toml",
+        text: include_str!("../cases/chung-ooi-1-glass.toml"),
+        full: false,
+    },
+    Case {
+        name: "chung-ooi-1-limestone",
+        file: "cases/chung-ooi-1-limestone.toml",
+        text: include_str!("../cases/chung-ooi-1-limestone.toml"),
+        full: false,
+    },
+    Case {
+        name: "chung-ooi-2-al-alloy",
+        file: "cases/chung-ooi-2-al-alloy.toml",
+        text: include_str!("../cases/chung-ooi-2-al-alloy.toml"),
+        full: false,
+    },
+    Case {
+        name: "chung-ooi-2-mg-alloy",
+        file: "cases/chung-ooi-2-mg-alloy.toml",
+        text: include_str!("../cases/chung-ooi-2-mg-alloy.toml"),
+        full: false,
+    },
+    Case {
+        name: "chung-ooi-3-alumina-e02",
+        file: "cases/chung-ooi-3-alumina-e02.toml",
+        text: include_str!("../cases/chung-ooi-3-alumina-e02.toml"),
+        full: false,
+    },
+    Case {
+        name: "chung-ooi-3-alumina-e04",
+        file: "cases/chung-ooi-3-alumina-e04.toml",
+        text: include_str!("../cases/chung-ooi-3-alumina-e04.toml"),
+        full: false,
+    },
+    Case {
+        name: "chung-ooi-3-alumina-e06",
+        file: "cases/chung-ooi-3-alumina-e06.toml",
+        text: include_str!("../cases/chung-ooi-3-alumina-e06.toml"),
+        full: false,
+    },
+    Case {
+        name: "chung-ooi-3-alumina-e08",
+        file: "cases/chung-ooi-3-alumina-e08.toml",
+        text: include_str!("../cases/chung-ooi-3-alumina-e08.toml"),
+        full: false,
+    },
 ];
 
 /// The cases a plain `verify` runs, or with `full` every one.

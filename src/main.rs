@@ -388,7 +388,9 @@ fn run_cli(cli: Cli) -> Result<ExitCode, Error> {
                 .map(|(c, bench)| {
                     let s = cases::load(c.name)?;
                     let mut engines = vec!["crossdem"];
-                    if run::drop_params(&s).is_ok() {
+                    if run::drop_params(&s).is_ok()
+                        || crossdem::analytic::hertz::metrics(&s).is_some()
+                    {
                         engines.push("analytic");
                     }
                     for e in [Engine::Yade, Engine::Liggghts] {
@@ -486,6 +488,9 @@ fn run_cli(cli: Cli) -> Result<ExitCode, Error> {
                 s.contact_duration,
                 s.dt / s.contact_duration
             );
+            for line in crossdem::dem::hertz::describe(&s.rules) {
+                outln!("hertz        {line}");
+            }
             outln!("steps        {}", s.steps);
             let run = run::estimate(&s, true);
             let verify = run::estimate(&s, false);

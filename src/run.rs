@@ -522,6 +522,11 @@ pub fn drop_params(setup: &Setup) -> Result<DropParams> {
     let rule = setup
         .rule(s.material, p.material)
         .ok_or_else(|| unsupported("no sphere–plane rule"))?;
+    if rule.hertz.is_some() {
+        return Err(unsupported(
+            "the rule is Hertzian (src/analytic/hertz.rs has its reference)",
+        ));
+    }
     let cn = rule.damping.cn(s.mass, rule.kn).unwrap_or(0.0);
     Ok(DropParams {
         mass: s.mass,

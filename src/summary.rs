@@ -130,6 +130,10 @@ pub fn columns_needed(spec: Option<&ResolvedSummary>) -> Vec<String> {
             c.extend(of(b, &["x", "y", "z", "fx", "fy", "fz"]));
         }
         Some(ResolvedSummary::Rolling { body, .. }) => c.extend(of(body, &["vx"])),
+        Some(ResolvedSummary::Collision { a, b, .. }) => {
+            c.extend(of(a, &["x", "y", "z", "vx", "vy", "vz"]));
+            c.extend(of(b, &["x", "y", "z", "vx", "vy", "vz", "fx", "fy", "fz"]));
+        }
         Some(ResolvedSummary::Sweep { mu, .. }) => {
             for (body, _) in mu {
                 c.extend(of(body, &["vx", "vz"]));
@@ -178,6 +182,9 @@ pub fn summarize(trace: &Trace, spec: Option<&ResolvedSummary>, dt: f64) -> Metr
             plane_z,
         }) => drop_metrics(trace, body, plane, *radius, *plane_z, dt, &mut m),
         Some(ResolvedSummary::Impact { a, b }) => impact_metrics(trace, a, b, &mut m),
+        Some(ResolvedSummary::Collision { a, b, radii }) => {
+            collision_metrics(trace, a, b, *radii, &mut m)
+        }
         Some(ResolvedSummary::Rolling { body, .. }) => rolling_metrics(trace, body, &mut m),
         Some(ResolvedSummary::Sweep { mu, .. }) => sweep_metrics(trace, mu, &mut m),
         Some(ResolvedSummary::Biaxial { sigma3 }) => biaxial_metrics(trace, *sigma3, &mut m),
@@ -215,6 +222,73 @@ fn impact_metrics(trace: &Trace, a: &str, b: &str, m: &mut Metrics) {
         jt += ft * dt;
     }
     insert_impulses(m, jn, jt);
+}
+
+/// A head-on collision along the line of centres n (a to b): the contact is the run of samples
+/// with overlap r_a + r_b − |x_b − x_a| > 0, its ends interpolated linearly in the overlap (in
+/// free flight the overlap is linear in t), the extremes refined by the parabola through the
+/// largest sample and its neighbours, and e = −v_n'/v_n from the free-flight samples on each
+/// side (no gravity: they are constant).
+fn collision_metrics(trace: &Trace, a: &str, b: &str, (ra, rb): (f64, f64), m: &mut Metrics) {
+    for key in [
+        "contact_duration",
+        "max_overlap",
+        "peak_force",
+        "restitution",
+    ] {
+        m.insert(key.into(), None);
+    }
+    let col = |body: &str, f: &str| trace.get(&format!("{body}.{f}"));
+    let three =
+        |body: &str, f: [&str; 3]| Some([col(body, f[0])?, col(body, f[1])?, col(body, f[2])?]);
+    let (Some(xa), Some(xb), Some(va), Some(vb), Some(fb)) = (
+        three(a, ["x", "y", "z"]),
+        three(b, ["x", "y", "z"]),
+        three(a, ["vx", "vy", "vz"]),
+        three(b, ["vx", "vy", "vz"]),
+        three(b, ["fx", "fy", "fz"]),
+    ) else {
+        return;
+    };
+    let t = trace.time();
+    let n_rows = t.len();
+    let v3 = |c: &[&[f64]; 3], k: usize| nalgebra::Vector3::new(c[0][k], c[1][k], c[2][k]);
+    let normal = |k: usize| (v3(&xb, k) - v3(&xa, k)).normalize();
+    let overlap: Vec<f64> = (0..n_rows)
+        .map(|k| ra + rb - (v3(&xb, k) - v3(&xa, k)).norm())
+        .collect();
+    let force: Vec<f64> = (0..n_rows).map(|k| v3(&fb, k).dot(&normal(k))).collect();
+    let Some(s) = overlap.iter().position(|&d| d > 0.0) else {
+        return;
+    };
+    let Some(len) = overlap[s..].iter().position(|&d| d <= 0.0) else {
+        return;
+    };
+    let e = s + len - 1;
+    if s < 1 || e + 1 >= n_rows {
+        return;
+    }
+    let cross = |i: usize, j: usize| t[i] + overlap[i] / (overlap[i] - overlap[j]) * (t[j] - t[i]);
+    m.insert(
+        "contact_duration".into(),
+        Some(cross(e, e + 1) - cross(s - 1, s)),
+    );
+    let imax = (s..=e)
+        .max_by(|&i, &j| overlap[i].total_cmp(&overlap[j]))
+        .unwrap_or(s);
+    m.insert(
+        "max_overlap".into(),
+        Some(extremum(t, &overlap, imax, s, e).1),
+    );
+    let fmax = (s..=e)
+        .max_by(|&i, &j| force[i].total_cmp(&force[j]))
+        .unwrap_or(s);
+    m.insert("peak_force".into(), Some(extremum(t, &force, fmax, s, e).1));
+    let approach = (v3(&vb, s - 1) - v3(&va, s - 1)).dot(&normal(s - 1));
+    let separation = (v3(&vb, e + 1) - v3(&va, e + 1)).dot(&normal(e + 1));
+    if approach < 0.0 {
+        m.insert("restitution".into(), Some(-separation / approach));
+    }
 }
 
 /// One sample's normal and tangential contact force on `b` (positions of a and b, force on b).

@@ -131,7 +131,7 @@ fn renamed(setup: &Setup, h: &str, scene_name: bool) -> Setup {
             re(plane);
         }
         Some(ResolvedSummary::Stack { body }) => re(body),
-        Some(ResolvedSummary::Impact { a, b }) => {
+        Some(ResolvedSummary::Impact { a, b }) | Some(ResolvedSummary::Collision { a, b, .. }) => {
             re(a);
             re(b);
         }

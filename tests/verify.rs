@@ -34,6 +34,7 @@ fn a_one_percent_stiffer_engine_fails_verify_at_the_first_impact() {
     let mut f = scene::parse_file(c.text, Path::new(c.file)).unwrap();
     match &mut f.contacts[0].normal {
         scene::format::NormalSpec::Linear { kn } => *kn *= 1.01,
+        scene::format::NormalSpec::Hertz => unreachable!("drop-damped is linear"),
     }
     let perturbed = scene::validate(f, Path::new(c.file)).unwrap();
     let (trace, summary) = run_core(&perturbed, &RunOptions::default()).unwrap();

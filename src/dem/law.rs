@@ -2,8 +2,8 @@
 //! tangential → rolling, each slot taking explicit values from the one before.
 
 use super::energy::ContactEnergy;
-use super::model::PairParams;
-use crate::scene::{HistoryUpdate, RollingHistory};
+use super::model::{PairLaw, PairParams};
+use crate::scene::{HistoryUpdate, MindlinSpring, RollingHistory};
 use nalgebra::Vector3;
 
 type V3 = Vector3<f64>;
@@ -129,12 +129,19 @@ pub struct StepContext {
     pub update_history: bool,
     pub history: HistoryUpdate,
     pub rolling_history: RollingHistory,
+    pub mindlin: MindlinSpring,
 }
 
 /// Carries a history vector from the previous normal `n_prev` into the current tangent plane.
 /// (The previous normal is the contact's, [`History::n_prev`]: one copy serves both springs.)
 #[inline(always)]
-fn follow_normal(h: &mut SpringHistory, n_prev: V3, n: V3, k: &Kinematics, ctx: &StepContext) {
+pub(super) fn follow_normal(
+    h: &mut SpringHistory,
+    n_prev: V3,
+    n: V3,
+    k: &Kinematics,
+    ctx: &StepContext,
+) {
     match ctx.history {
         HistoryUpdate::Project => h.s -= n * h.s.dot(&n),
         HistoryUpdate::Rotate => {
@@ -153,7 +160,7 @@ fn follow_normal(h: &mut SpringHistory, n_prev: V3, n: V3, k: &Kinematics, ctx: 
 /// velocities, which is the work the kicks do: the previous force at its own contact point
 /// (`rate_prev`), the new one at the new (`rate`).
 #[inline(always)]
-fn spring_dissipation(
+pub(super) fn spring_dissipation(
     h: &SpringHistory,
     f_new: V3,
     e_new: f64,
@@ -174,7 +181,7 @@ fn spring_dissipation(
 /// |f_t|·(turn or arm change per step), O(dt²) per step and O(dt) over a contact: the energy
 /// balance of a sliding contact was first order in dt until this (docs/physics.md).
 #[inline(always)]
-fn previous_point_velocity(h: &History, g: &Geometry, k: &Kinematics) -> V3 {
+pub(super) fn previous_point_velocity(h: &History, g: &Geometry, k: &Kinematics) -> V3 {
     let (lever_a, lever_b) = (g.arm_a * g.n, -g.arm_b * g.n);
     let (prev_a, prev_b) = (h.arm_a_prev * h.n_prev, -h.arm_b_prev * h.n_prev);
     k.v_rel + k.w_b.cross(&(prev_b - lever_b)) - k.w_a.cross(&(prev_a - lever_a))
@@ -188,6 +195,9 @@ pub fn evaluate(
     h: &mut History,
     ctx: &StepContext,
 ) -> Response {
+    if p.law == PairLaw::Hertz {
+        return super::hertz::evaluate(g, k, p, h, ctx);
+    }
     let n = g.n;
     let n_prev = h.n_prev;
     let mut energy = ContactEnergy::default();
@@ -366,6 +376,7 @@ mod tests {
     #[test]
     fn sliding_dissipation_is_the_work_of_the_kicks_across_a_turn() {
         let p = PairParams {
+            law: crate::dem::model::PairLaw::Linear,
             kn: 1e7,
             cn: None,
             no_tension: true,
@@ -383,6 +394,7 @@ mod tests {
             update_history: true,
             history: HistoryUpdate::Project,
             rolling_history: RollingHistory::AsTangential,
+            mindlin: MindlinSpring::Total,
         };
         let geometry = |theta: f64, delta: f64| Geometry {
             n: V3::new(theta.cos(), theta.sin(), 0.0),

@@ -5,6 +5,7 @@
 
 pub mod broad;
 pub mod energy;
+pub mod hertz;
 pub mod law;
 pub mod model;
 pub mod specimen;

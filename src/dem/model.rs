@@ -41,6 +41,11 @@ pub struct Rolling {
 }
 
 /// One `[[contacts]]` rule after validation.
+///
+/// A Hertz rule carries its law in `hertz`; its `kn`, `damping` and `tangential` are then the
+/// linearisation at the largest overlap the scene can reach (the tangent stiffnesses and their
+/// damping ratios, `crate::dem::hertz::design`), which is what the stable step, the guards and
+/// the servo need of a rule. The world's contacts take the Hertz law from [`Self::contact`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ContactRule {
     pub kn: f64,
@@ -48,11 +53,28 @@ pub struct ContactRule {
     pub tangential: Option<Tangential>,
     pub rolling: Option<Rolling>,
     pub no_tension: bool,
+    pub hertz: Option<super::hertz::Hertz>,
+}
+
+/// Which law a contact runs; it sits in [`PairParams`]' padding, so the linear contact record
+/// does not grow.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PairLaw {
+    #[default]
+    Linear,
+    /// [`PairParams`] holds the Hertz–Mindlin coefficients (see [`ContactRule::contact`]).
+    Hertz,
 }
 
 /// Per-pair parameters, mixed once when a contact starts (rapier's "per-pair parameters").
+///
+/// Under [`PairLaw::Hertz`] the same fields hold the coefficients of the overlap powers, so that
+/// the contact record keeps its size: `kn` is k with f_n = k·δ^{3/2}, `cn` is c with
+/// c_n = c·δ^{1/4}, `tangential.ks` is k with k_t = k·√δ and `tangential.cs` is c with
+/// c_t = c·δ^{1/4}.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PairParams {
+    pub law: PairLaw,
     pub kn: f64,
     /// Absolute normal damping coefficient, N·s/m; `None` when the rule has no damping slot.
     pub cn: Option<f64>,
@@ -80,11 +102,23 @@ impl ContactRule {
             cap_arm: r.mu_r * r_eff,
         });
         PairParams {
+            law: PairLaw::Linear,
             kn: self.kn,
             cn,
             no_tension: self.no_tension,
             tangential: self.tangential,
             rolling,
+        }
+    }
+}
+
+impl ContactRule {
+    /// The parameters a contact of this rule runs with: [`Self::mix`] for a linear rule, the
+    /// Hertz–Mindlin coefficients of the pair for a Hertz rule.
+    pub fn contact(&self, m_eff: f64, r_eff: f64) -> PairParams {
+        match &self.hertz {
+            None => self.mix(m_eff, r_eff),
+            Some(h) => h.pair(m_eff, r_eff, self.no_tension),
         }
     }
 }

@@ -349,6 +349,7 @@ impl World {
             update_history: w.conventions.history_at_step0 == HistoryAtStep0::Store,
             history: w.conventions.tangential_history,
             rolling_history: w.conventions.rolling_history,
+            mindlin: w.conventions.mindlin_spring,
         };
         w.compute_forces(&ctx, None);
         w.check_finite(w.first_non_finite())?;
@@ -428,6 +429,7 @@ impl World {
             update_history: true,
             history: self.conventions.tangential_history,
             rolling_history: self.conventions.rolling_history,
+            mindlin: self.conventions.mindlin_spring,
         };
         self.compute_forces(&ctx, moved);
         if let Some(before) = force_before {
@@ -1046,21 +1048,28 @@ impl World {
         found: &mut Findings,
     ) -> Contact {
         let (ai, bi) = (a as usize, b as usize);
-        let (g, params, m, first) = if wall {
+        let (g, params, kn, m, first) = if wall {
             let g = self.wall_geometry(ai, bi);
-            let params = self.rule(self.material[bi], self.planes[ai].material).mix(
+            let rule = self.rule(self.material[bi], self.planes[ai].material);
+            let params = rule.contact(
                 reduced_mass(self.mass[bi], None),
                 rolling_radius(self.radius[bi], None),
             );
-            (g, params, self.mass[bi], Body::Plane(ai))
+            (g, params, rule.kn, self.mass[bi], Body::Plane(ai))
         } else {
             let m = self.pair_mass(ai, bi);
-            let params = self
-                .rule(self.material[ai], self.material[bi])
-                .mix(m, rolling_radius(self.radius[ai], Some(self.radius[bi])));
-            (self.pair_geometry(ai, bi), params, m, Body::Sphere(ai))
+            let rule = self.rule(self.material[ai], self.material[bi]);
+            let params = rule.contact(m, rolling_radius(self.radius[ai], Some(self.radius[bi])));
+            (
+                self.pair_geometry(ai, bi),
+                params,
+                rule.kn,
+                m,
+                Body::Sphere(ai),
+            )
         };
-        found.new_contact(m, params.kn, ctx.dt, first, Body::Sphere(bi));
+        // The rule's k_n, not the pair's: a Hertz pair holds a coefficient of δ^{3/2} there.
+        found.new_contact(m, kn, ctx.dt, first, Body::Sphere(bi));
         Contact {
             a,
             b,

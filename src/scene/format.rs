@@ -267,6 +267,21 @@ pub struct Conventions {
     /// What relative spin a sphere–plane contact feeds into its rolling spring.
     #[serde(default)]
     pub wall_rolling_spin: WallRollingSpin,
+    /// How a Hertz–Mindlin tangential spring answers its stiffness changing with the overlap.
+    #[serde(default)]
+    pub mindlin_spring: MindlinSpring,
+}
+
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum MindlinSpring {
+    /// The elongation is the history; f_t = −k_t(δ)·s, so the force follows the stiffness
+    /// without any slip (LIGGGHTS `tangential history`).
+    #[default]
+    Total,
+    /// The force is the history; only the new elongation is taken at the new stiffness,
+    /// Δf_t = −k_t(δ)·v_t·dt (YADE `Law2_ScGeom_MindlinPhys_Mindlin`).
+    Incremental,
 }
 
 /// `[integrator]`: the core's time integration of the contacts.
@@ -369,6 +384,10 @@ pub struct MaterialSpec {
     /// kg/m³; spheres of this material get m = ρ·4/3·π·r³ unless they give `mass`.
     /// Plane materials need none.
     pub density: Option<f64>,
+    /// Young's modulus E, Pa: needed by a `hertz` rule's sphere materials (docs/hertz.md).
+    pub young: Option<f64>,
+    /// Poisson's ratio ν, in (−1, 0.5): needed with `young`.
+    pub poisson: Option<f64>,
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -394,6 +413,9 @@ pub struct ContactRuleSpec {
 pub enum NormalSpec {
     /// f_n = k_n·δ, k_n in N/m.
     Linear { kn: f64 },
+    /// f_n = 4/3·E*·√R*·δ^{3/2}, E* mixed from the materials' `young` and `poisson`
+    /// (docs/hertz.md).
+    Hertz,
 }
 
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
@@ -405,6 +427,23 @@ pub enum DampingSpec {
     Ratio { zeta: f64 },
     /// c_n in N·s/m, the same for every pair of this rule.
     Absolute { cn: f64 },
+    /// Hertz rules only: a coefficient of restitution e in (0, 1], turned into damping ratios
+    /// by one engine's definition (docs/hertz.md, "Damping").
+    Restitution { e: f64, rule: RestitutionRule },
+    /// Hertz rules only: YADE's `betan`/`betas`, damping ratios of the tangent stiffnesses
+    /// (c = 2β·√(m*·S)); `betas` defaults to `betan`.
+    Beta { betan: f64, betas: Option<f64> },
+}
+
+/// Which engine's map from a restitution coefficient to damping ratios a Hertz rule uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RestitutionRule {
+    /// LIGGGHTS `model hertz`: ζ_n = ζ_t = √(5/6)·|ln e|/√(ln²e + π²).
+    Liggghts,
+    /// YADE `Ip2_FrictMat_FrictMat_MindlinPhys(en=e)`: Thornton et al. (2013) Eq. B6, for both
+    /// directions (YADE's `es` defaults to `en`).
+    YadeThornton,
 }
 
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
@@ -420,6 +459,8 @@ pub enum TangentialSpec {
         cs: f64,
         mu: f64,
     },
+    /// Hertz rules only: Mindlin's no-slip stiffness k_t = 8·G*·√(R*·δ), Coulomb slider μ.
+    Mindlin { mu: f64 },
 }
 
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
@@ -635,6 +676,10 @@ pub enum SummarySpec {
     /// Two spheres colliding: normal and tangential impulse on `b`, integrated in the turning
     /// contact frame (needs output every step, a's and b's positions and b's contact force).
     Impact { a: String, b: String },
+    /// Two spheres meeting head-on (a normal impact, Chung & Ooi test 1): along the line of
+    /// centres, the contact's duration (overlap > 0), largest overlap, peak normal force and
+    /// normal restitution (needs x, y, z, vx, vy, vz of both and fx, fy, fz of b).
+    Collision { a: String, b: String },
     /// A sphere rolling on a plane against rolling resistance: its stopping time, the fitted
     /// deceleration and the oscillation riding on it (needs the body's vx).
     Rolling { body: String, plane: String },

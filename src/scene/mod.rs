@@ -5,6 +5,7 @@
 pub mod columns;
 pub mod format;
 mod grid;
+mod hertz;
 pub mod packing;
 mod strict;
 mod text;
@@ -12,8 +13,8 @@ pub mod tolerance;
 mod validate;
 
 pub use format::{
-    Conventions, Field, HistoryAtStep0, HistoryUpdate, Integrator, RollingHistory, SceneFile,
-    WallRollingSpin, WallTorqueArm,
+    Conventions, Field, HistoryAtStep0, HistoryUpdate, Integrator, MindlinSpring, RestitutionRule,
+    RollingHistory, SceneFile, WallRollingSpin, WallTorqueArm,
 };
 pub use grid::SplitMix64;
 pub use text::{check_name, shown, Num, NAME_PATTERN};

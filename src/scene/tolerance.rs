@@ -213,6 +213,12 @@ pub fn metric_names(summary: Option<&ResolvedSummary>) -> Vec<String> {
         Some(ResolvedSummary::Impact { .. }) => {
             &["normal_impulse", "tangential_impulse", "impulse_ratio"]
         }
+        Some(ResolvedSummary::Collision { .. }) => &[
+            "contact_duration",
+            "max_overlap",
+            "peak_force",
+            "restitution",
+        ],
         Some(ResolvedSummary::Rolling { .. }) => &[
             "stop_time",
             "deceleration",
@@ -246,6 +252,7 @@ fn kind(summary: &ResolvedSummary) -> &'static str {
         ResolvedSummary::Drop { .. } => "the drop",
         ResolvedSummary::Stack { .. } => "the stack",
         ResolvedSummary::Impact { .. } => "the impact",
+        ResolvedSummary::Collision { .. } => "the collision",
         ResolvedSummary::Rolling { .. } => "the rolling",
         ResolvedSummary::Sweep { .. } => "the sweep",
         ResolvedSummary::Biaxial { .. } => "the biaxial",

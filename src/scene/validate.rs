@@ -37,6 +37,8 @@ const MAX_LISTED: usize = 8;
 pub struct Material {
     pub name: String,
     pub density: Option<f64>,
+    /// (E, ν) for Hertz rules.
+    pub elastic: Option<(f64, f64)>,
 }
 
 #[derive(Debug, Clone)]
@@ -94,6 +96,12 @@ pub enum ResolvedSummary {
     Impact {
         a: String,
         b: String,
+    },
+    Collision {
+        a: String,
+        b: String,
+        /// The two radii: the overlap is r_a + r_b − |x_b − x_a|.
+        radii: (f64, f64),
     },
     Rolling {
         body: String,
@@ -247,7 +255,7 @@ impl Setup {
 }
 
 /// The summary needs `body` tracked with `fields`.
-fn need_fields(
+pub(super) fn need_fields(
     c: &Checker,
     names: &std::collections::HashMap<String, usize>,
     track: &[Track],
@@ -409,6 +417,7 @@ pub(super) fn validate(
         materials.push(Material {
             name: m.name.clone(),
             density: m.density,
+            elastic: super::hertz::elastic(&c, i, m)?,
         });
     }
     let find_mat = |field: String, name: &str| -> Result<usize, SceneError> {
@@ -444,6 +453,20 @@ pub(super) fn validate(
         }
         let kn = match r.normal {
             NormalSpec::Linear { kn } => c.positive(&format!("{p}.normal.kn"), kn, "N/m")?,
+            NormalSpec::Hertz => {
+                let rule = super::hertz::rule(
+                    &c,
+                    &p,
+                    r,
+                    &materials[a],
+                    &materials[b],
+                    f.integrator.scheme,
+                )?;
+                rule_index[a][b] = Some(rules.len());
+                rule_index[b][a] = Some(rules.len());
+                rules.push(rule);
+                continue;
+            }
         };
         let damping = match r.damping {
             DampingSpec::None => Damping::None,
@@ -464,6 +487,13 @@ pub(super) fn validate(
             DampingSpec::Absolute { cn } => Damping::Absolute {
                 cn: c.non_negative(&format!("{p}.damping.cn"), cn, "N·s/m")?,
             },
+            DampingSpec::Restitution { .. } | DampingSpec::Beta { .. } => {
+                return Err(super::hertz::hertz_only(
+                    &c,
+                    format!("{p}.damping.model"),
+                    "damping from restitution or YADE's β",
+                ))
+            }
         };
         let tangential = match r.tangential {
             TangentialSpec::None => None,
@@ -472,6 +502,13 @@ pub(super) fn validate(
                 cs: c.non_negative(&format!("{p}.tangential.cs"), cs, "N·s/m")?,
                 mu: c.non_negative(&format!("{p}.tangential.mu"), mu, "")?,
             }),
+            TangentialSpec::Mindlin { .. } => {
+                return Err(super::hertz::hertz_only(
+                    &c,
+                    format!("{p}.tangential.model"),
+                    "the Mindlin tangential slot",
+                ))
+            }
         };
         let rolling = match r.rolling {
             RollingSpec::None => None,
@@ -499,6 +536,7 @@ pub(super) fn validate(
             tangential,
             rolling,
             no_tension: r.no_tension,
+            hertz: None,
         });
     }
 
@@ -947,6 +985,16 @@ pub(super) fn validate(
         }
     }
 
+    super::hertz::finish(
+        &c,
+        &mut rules,
+        &rule_index,
+        &materials,
+        &spheres,
+        &planes,
+        gravity,
+        f.time.duration,
+    )?;
     // Time: the stable step of every mode, from the rules' lightest pairs and the contacts at
     // t = 0.
     let stability = crate::stability::estimate(&crate::stability::Input {
@@ -1107,6 +1155,9 @@ pub(super) fn validate(
                 a: a.clone(),
                 b: b.clone(),
             })
+        }
+        Some(SummarySpec::Collision { a, b }) => {
+            Some(super::hertz::collision(&c, &names, &track, &spheres, a, b)?)
         }
         Some(SummarySpec::Rolling { body, plane }) => {
             need_fields(&c, &names, &track, body, &[Field::Vx], "summary.body")?;

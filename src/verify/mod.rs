@@ -29,6 +29,9 @@ use std::path::Path;
 
 /// Exact metric values for a scene, where physics gives them.
 pub fn analytic_metrics(setup: &Setup) -> Option<BTreeMap<String, f64>> {
+    if let Some(m) = crate::analytic::hertz::metrics(setup) {
+        return Some(m);
+    }
     if let Ok(p) = drop_params(setup) {
         let sol = DropSolution::solve(p, setup.steps as f64 * setup.dt).ok()?;
         return Some(sol.metrics());

@@ -222,6 +222,7 @@ fn limit_force(rules: &[(String, ContactRule)], what: &str) -> std::result::Resu
 
 /// Builds the plan of a scene, or why LIGGGHTS cannot run it exactly.
 pub fn plan(setup: &Setup) -> Result<Plan> {
+    crate::adapters::refuse_hertz(setup, ENGINE)?;
     let names: Vec<&str> = setup.materials.iter().map(|m| m.name.as_str()).collect();
     let nm = names.len();
     let mut declared = Vec::new();

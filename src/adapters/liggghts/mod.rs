@@ -16,8 +16,8 @@ use super::{engine_error, failure_text, process, run_error, AdapterOptions, Exte
 use super::{Generated, Provenance, WorkDir};
 use crate::error::{Error, Result};
 use crate::scene::{
-    Conventions, HistoryAtStep0, HistoryUpdate, RollingHistory, Setup, WallRollingSpin,
-    WallTorqueArm,
+    Conventions, HistoryAtStep0, HistoryUpdate, MindlinSpring, RollingHistory, Setup,
+    WallRollingSpin, WallTorqueArm,
 };
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -29,7 +29,8 @@ pub const ENGINE: &str = "liggghts";
 /// LIGGGHTS' conventions: the tangential history projected onto the new tangent plane
 /// (`tangential_model_history.h`), wall torque arm R − δ/2, no spring history stored in the
 /// set-up pass (`shearupdate = 0`), the `epsd2` rolling moment never turned, and a wall contact's
-/// spin scaled by (R − δ/2)/(R − δ) (`surface_model_default.h`).
+/// spin scaled by (R − δ/2)/(R − δ) (`surface_model_default.h`), and the Mindlin spring's
+/// elongation kept as its history (`tangential history`).
 pub fn conventions(_scene: Conventions) -> Conventions {
     Conventions {
         tangential_history: HistoryUpdate::Project,
@@ -37,6 +38,7 @@ pub fn conventions(_scene: Conventions) -> Conventions {
         history_at_step0: HistoryAtStep0::Skip,
         rolling_history: RollingHistory::Keep,
         wall_rolling_spin: WallRollingSpin::OmegaArmRatio,
+        mindlin_spring: MindlinSpring::Total,
     }
 }
 

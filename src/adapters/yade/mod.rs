@@ -14,8 +14,8 @@ use super::{ContactLog, Provenance, WorkDir};
 use crate::dem::model::{ContactRule, Damping};
 use crate::error::{Error, Result};
 use crate::scene::{
-    Conventions, Field, HistoryAtStep0, HistoryUpdate, RollingHistory, Setup, WallRollingSpin,
-    WallTorqueArm,
+    Conventions, Field, HistoryAtStep0, HistoryUpdate, MindlinSpring, RollingHistory, Setup,
+    WallRollingSpin, WallTorqueArm,
 };
 use crate::trace::Trace;
 use std::path::{Path, PathBuf};
@@ -509,7 +509,7 @@ fn axis_of(n: &nalgebra::Vector3<f64>) -> Option<(usize, i32)> {
 /// YADE's conventions for the generated script: the tangential and rolling histories rotated
 /// with the contact frame (`ScGeom::rotate`, `ScGeom6D`), the wall arm of the plane kind the
 /// scene's `wall_torque_arm` selects (`Box` R − δ/2, `Wall` R − δ), history stored from the
-/// first step, and the scene's wall rolling spin (ω exactly; LIGGGHTS' factor through alphaKr,
+/// first step, the Mindlin shear force as the history (incremental), and the scene's wall rolling spin (ω exactly; LIGGGHTS' factor through alphaKr,
 /// exact at the static overlap).
 pub fn conventions(scene: Conventions) -> Conventions {
     Conventions {
@@ -519,6 +519,7 @@ pub fn conventions(scene: Conventions) -> Conventions {
         rolling_history: RollingHistory::AsTangential,
         // Omega exactly; the LIGGGHTS factor through alphaKr (declared, exact at δ = δs).
         wall_rolling_spin: scene.wall_rolling_spin,
+        mindlin_spring: MindlinSpring::Incremental,
     }
 }
 
@@ -588,6 +589,7 @@ pub fn generate_for(setup: &Setup, contacts: bool) -> Result<Generated> {
 }
 
 fn generate_plain(setup: &Setup) -> Result<Generated> {
+    super::refuse_hertz(setup, ENGINE)?;
     let names: Vec<String> = setup.materials.iter().map(|m| m.name.clone()).collect();
     let staged = !setup.stages.is_empty();
     let pairs = touching_pairs(setup);

@@ -325,11 +325,25 @@ fn the_deck_says_limit_force_on_unless_the_scene_disables_the_clamp() {
     };
     for c in cases::CANONICAL {
         let setup = cases::load(c.name).unwrap();
+        let g = liggghts::generate(&setup).unwrap();
         if setup.rules.iter().any(|r| r.hertz.is_some()) {
-            // Hertz decks are not generated yet (issue 19): the adapter refuses them.
+            // Hertz decks (issue 19): LIGGGHTS' own damping from e, the tensile tail where the
+            // scene allows it (Chung & Ooi's test 3 needs it to return e).
+            let deck = &commands(g.main());
+            assert!(
+                deck.contains("model hertz tangential history"),
+                "{}",
+                c.name
+            );
+            assert!(
+                !deck.contains("hooke") && !deck.contains("absolute_damping"),
+                "{}",
+                c.name
+            );
+            let tail = setup.rules.iter().any(|r| !r.no_tension);
+            assert_eq!(deck.contains("limitForce off"), tail, "{}", c.name);
             continue;
         }
-        let g = liggghts::generate(&setup).unwrap();
         assert!(!g.main().contains("limitForce off"), "{}", c.name);
         let deck = &commands(g.main());
         // The pair style and one wall fix per plane; a staged deck's meshes share one fix.

@@ -32,6 +32,20 @@ pub struct Hertz {
     pub mu: Option<f64>,
     /// Where the rule's linear stand-in was taken (`None` while no sphere can meet it).
     pub design: Option<Design>,
+    /// What the scene gave for the damping, which an engine may only express in its own form.
+    pub source: DampingSource,
+}
+
+/// The scene's damping slot of a Hertz rule, as written.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum DampingSource {
+    None,
+    /// `{ model = "restitution", e, rule = "liggghts" }`.
+    LiggghtsRestitution {
+        e: f64,
+    },
+    /// `{ model = "beta", betan, betas }`.
+    Beta,
 }
 
 /// The bounds a Hertz rule is linearised at, for the stable step and the guards: the impact
@@ -215,20 +229,21 @@ pub(super) fn evaluate(
         if ctx.update_history {
             th.s += vt * ctx.dt;
         }
+        // Both engines decide sliding on the spring alone and add the dashpot only while the
+        // contact sticks (LIGGGHTS `tangential_model_history.h`, YADE's Mindlin law), and
+        // LIGGGHTS caps at μ·|f_n|, so a contact in its tensile tail slides under a cap too.
         let cs = t.cs * quarter;
         let damped = cs != 0.0;
-        let mut dash = if damped {
-            -cs * (k.v_damp - n * k.v_damp.dot(&n))
-        } else {
-            V3::zeros()
-        };
-        let mut ft = -ks * th.s + dash;
-        let cap = t.mu * fn_;
+        let mut ft = -ks * th.s;
+        let cap = t.mu * fn_.abs();
         let norm = ft.norm();
+        let mut dash = V3::zeros();
         if norm > cap {
-            ft = if norm > 0.0 { ft * (cap / norm) } else { ft };
+            ft *= cap / norm;
             th.s = if ks > 0.0 { -ft / ks } else { V3::zeros() };
-            dash = V3::zeros();
+        } else if damped {
+            dash = -cs * (k.v_damp - n * k.v_damp.dot(&n));
+            ft += dash;
         }
         // What the spring's energy did that its force's work did not (the stiffness changing
         // under a held elongation or force) lands in the slip term with the slider's: the two

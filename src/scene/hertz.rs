@@ -12,7 +12,7 @@ use super::format::{
 };
 use super::text::{shown, Num};
 use super::validate::{Checker, Material, Plane, Sphere};
-use crate::dem::hertz::{liggghts_zeta, max_overlap, mix_elastic, Hertz};
+use crate::dem::hertz::{liggghts_zeta, max_overlap, mix_elastic, DampingSource, Hertz};
 use crate::dem::model::{ContactRule, Damping};
 use crate::error::SceneError;
 use nalgebra::Vector3;
@@ -104,6 +104,11 @@ pub(super) fn rule(
             ))
         }
     };
+    let source = match r.damping {
+        DampingSpec::None => DampingSource::None,
+        DampingSpec::Restitution { e, .. } => DampingSource::LiggghtsRestitution { e },
+        _ => DampingSource::Beta,
+    };
     let (zeta_n, zeta_t) =
         match r.damping {
             DampingSpec::None => (0.0, 0.0),
@@ -171,6 +176,7 @@ pub(super) fn rule(
             zeta_t,
             mu,
             design: None,
+            source,
         }),
     })
 }

@@ -222,7 +222,14 @@ fn limit_force(rules: &[(String, ContactRule)], what: &str) -> std::result::Resu
 
 /// Builds the plan of a scene, or why LIGGGHTS cannot run it exactly.
 pub fn plan(setup: &Setup) -> Result<Plan> {
-    crate::adapters::refuse_hertz(setup, ENGINE)?;
+    if super::hertz::any(setup) {
+        return super::hertz::plan(setup);
+    }
+    plan_linear(setup)
+}
+
+/// [`plan`] of a scene whose rules are linear (and the skeleton of a Hertz scene's).
+pub(super) fn plan_linear(setup: &Setup) -> Result<Plan> {
     let names: Vec<&str> = setup.materials.iter().map(|m| m.name.as_str()).collect();
     let nm = names.len();
     let mut declared = Vec::new();
@@ -820,6 +827,14 @@ pub fn generate(setup: &Setup) -> Result<Generated> {
 }
 
 pub fn render(setup: &Setup, plan: &Plan) -> Generated {
+    if super::hertz::any(setup) {
+        return super::hertz::render(setup, plan);
+    }
+    render_linear(setup, plan)
+}
+
+/// [`render`] of a linear scene (and the skeleton a Hertz deck is rewritten from).
+pub(super) fn render_linear(setup: &Setup, plan: &Plan) -> Generated {
     // Names appear in comments only, and only through `liggghts_comment`.
     let names: Vec<String> = setup
         .materials

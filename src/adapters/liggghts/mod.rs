@@ -9,6 +9,7 @@
 //! which only the last step of the thermo log reveals.
 
 pub mod deck;
+mod hertz;
 pub mod parse;
 pub mod staged;
 

@@ -588,45 +588,167 @@ pub fn generate_for(setup: &Setup, contacts: bool) -> Result<Generated> {
 }
 
 fn generate_plain(setup: &Setup) -> Result<Generated> {
+    let plan = plan(setup)?;
+    let script = render(&plan);
+    Ok(Generated {
+        files: vec![
+            ("script.py".into(), script),
+            ("packing.csv".into(), plan.packing),
+        ],
+        declared: plan.declared,
+        columns: plan.trace_columns,
+    })
+}
+
+/// A pair of materials that can touch: (a, b, rule, reduced mass if uniform, sphere–plane).
+type TouchingPair = (usize, usize, ContactRule, Option<f64>, bool);
+
+/// Everything the script says, decided before any of it is written.
+struct Plan<'a> {
+    setup: &'a Setup,
+    names: Vec<String>,
+    staged: bool,
+    pairs: Vec<TouchingPair>,
+    /// A rolling spring anywhere: every material maps onto CohFrictMat.
+    rolling: bool,
+    mats: Vec<MaterialValues>,
+    cohfrict: Option<CohFrictValues>,
+    has_damping: bool,
+    has_tangential: bool,
+    declared: Vec<String>,
+    /// packing.csv: every sphere with its half-step velocities.
+    packing: String,
+    energy: Vec<String>,
+    trace_columns: Vec<(String, String)>,
+    /// `name [unit]` of each trace column, the script's header.
+    columns: Vec<String>,
+    /// "box" or "wall": the YADE body the planes become.
+    plane_kind: &'static str,
+    centre: nalgebra::Vector3<f64>,
+    box_half: f64,
+}
+
+fn plan(setup: &Setup) -> Result<Plan<'_>> {
     let names: Vec<String> = setup.materials.iter().map(|m| m.name.clone()).collect();
     let staged = !setup.stages.is_empty();
     let pairs = touching_pairs(setup);
     if staged {
-        if setup.spheres.iter().any(|s| s.fixed) {
-            return Err(unsupported(
-                setup,
-                "fixed spheres in a staged scene: the staged script moves every sphere",
-            ));
-        }
-        if let Some((a, b, ..)) = pairs
-            .iter()
-            .find(|p| p.4 && (p.2.tangential.is_some() || p.2.rolling.is_some()))
-        {
-            return Err(unsupported(
-                setup,
-                format!(
-                    "rule `{}`–`{}` gives a moving wall friction or rolling resistance; the \
-                     staged script's Wall bodies take the torque arm R − δ and LIGGGHTS' mesh \
-                     walls R − δ/2, so staged specimens need frictionless walls",
-                    names[*a], names[*b]
-                ),
-            ));
-        }
-        if pairs.iter().any(|p| p.2.rolling.is_some()) {
-            return Err(unsupported(
-                setup,
-                "rolling resistance in a staged scene: YADE's only law with a rolling spring \
-                 (CohFrictMat's) has no normal dashpot, which a specimen needs to come to rest \
-                 (docs/engines.md#5-what-cannot-be-made-identical)",
-            ));
-        }
+        check_staged(setup, &names, &pairs)?;
     }
-    let mut declared = Vec::new();
     // A rolling spring exists in YADE only in CohFrictMat's law
     // (docs/engines.md#4-rolling-resistance-iwashitaoda-spring-and-slider), so a scene with
     // rolling resistance anywhere maps every material onto CohFrictMat.
     let rolling = pairs.iter().any(|p| p.2.rolling.is_some());
-    for (a, b, r, m_eff, _) in &pairs {
+    let mut declared = check_pairs(setup, &names, &pairs, rolling)?;
+    for p in &setup.planes {
+        if axis_of(&p.normal).is_none() {
+            return Err(unsupported(
+                setup,
+                format!(
+                    "plane `{}` is not axis-aligned; the generator maps planes onto YADE Wall or \
+                     Box bodies, which are",
+                    p.name
+                ),
+            ));
+        }
+    }
+    let (mats, cohfrict) = material_values(setup, &mut declared, &pairs, &names, rolling)?;
+    let has_damping = pairs.iter().any(|p| p.2.damping != Damping::None);
+    let has_tangential = pairs.iter().any(|p| p.2.tangential.is_some());
+    let packing = half_step_packing(
+        setup,
+        &mut declared,
+        has_damping || has_tangential || rolling,
+    )?;
+    let (energy, trace_columns) = trace_layout(setup, &mut declared, staged, has_tangential);
+    let columns: Vec<String> = trace_columns
+        .iter()
+        .map(|(n, u)| format!("{n} [{u}]"))
+        .collect();
+
+    // Planes: Box bodies (arm R − δ/2) or Wall bodies (arm R − δ), as the convention asks; a
+    // staged specimen's walls are frictionless Walls (the arm never acts).
+    let plane_kind = match setup.conventions.wall_torque_arm {
+        _ if staged => "wall",
+        WallTorqueArm::RMinusHalfDelta => "box",
+        WallTorqueArm::RMinusDelta => "wall",
+    };
+    let (mut lo, mut hi) = (
+        nalgebra::Vector3::repeat(f64::INFINITY),
+        nalgebra::Vector3::repeat(f64::NEG_INFINITY),
+    );
+    for s in &setup.spheres {
+        lo = lo.inf(&s.position);
+        hi = hi.sup(&s.position);
+    }
+    for p in &setup.planes {
+        lo = lo.inf(&p.point);
+        hi = hi.sup(&p.point);
+    }
+    Ok(Plan {
+        setup,
+        names,
+        staged,
+        pairs,
+        rolling,
+        mats,
+        cohfrict,
+        has_damping,
+        has_tangential,
+        declared,
+        packing,
+        energy,
+        trace_columns,
+        columns,
+        plane_kind,
+        centre: (lo + hi) * 0.5,
+        box_half: ((hi - lo).max() + 1.0) * 2.0,
+    })
+}
+
+/// What the staged script cannot do.
+fn check_staged(setup: &Setup, names: &[String], pairs: &[TouchingPair]) -> Result<()> {
+    if setup.spheres.iter().any(|s| s.fixed) {
+        return Err(unsupported(
+            setup,
+            "fixed spheres in a staged scene: the staged script moves every sphere",
+        ));
+    }
+    if let Some((a, b, ..)) = pairs
+        .iter()
+        .find(|p| p.4 && (p.2.tangential.is_some() || p.2.rolling.is_some()))
+    {
+        return Err(unsupported(
+            setup,
+            format!(
+                "rule `{}`–`{}` gives a moving wall friction or rolling resistance; the \
+                 staged script's Wall bodies take the torque arm R − δ and LIGGGHTS' mesh \
+                 walls R − δ/2, so staged specimens need frictionless walls",
+                names[*a], names[*b]
+            ),
+        ));
+    }
+    if pairs.iter().any(|p| p.2.rolling.is_some()) {
+        return Err(unsupported(
+            setup,
+            "rolling resistance in a staged scene: YADE's only law with a rolling spring \
+             (CohFrictMat's) has no normal dashpot, which a specimen needs to come to rest \
+             (docs/engines.md#5-what-cannot-be-made-identical)",
+        ));
+    }
+    Ok(())
+}
+
+/// The rules YADE's laws cannot express exactly (an error), and those it approximates (the
+/// declared approximations returned).
+fn check_pairs(
+    setup: &Setup,
+    names: &[String],
+    pairs: &[TouchingPair],
+    rolling: bool,
+) -> Result<Vec<String>> {
+    let mut declared = Vec::new();
+    for (a, b, r, m_eff, _) in pairs {
         let pair = format!("`{}`–`{}`", names[*a], names[*b]);
         if rolling && r.damping != Damping::None {
             return Err(unsupported(
@@ -686,18 +808,17 @@ fn generate_plain(setup: &Setup) -> Result<Generated> {
             ));
         }
     }
-    for p in &setup.planes {
-        if axis_of(&p.normal).is_none() {
-            return Err(unsupported(
-                setup,
-                format!(
-                    "plane `{}` is not axis-aligned; the generator maps planes onto YADE Wall or \
-                     Box bodies, which are",
-                    p.name
-                ),
-            ));
-        }
-    }
+    Ok(declared)
+}
+
+/// Each material's values, solved so that YADE's per-pair combination gives every rule.
+fn material_values(
+    setup: &Setup,
+    declared: &mut Vec<String>,
+    pairs: &[TouchingPair],
+    names: &[String],
+    rolling: bool,
+) -> Result<(Vec<MaterialValues>, Option<CohFrictValues>)> {
     let nm = names.len();
     let list = |f: &dyn Fn(&ContactRule, Option<f64>) -> f64| -> Vec<(usize, usize, f64)> {
         pairs
@@ -706,12 +827,12 @@ fn generate_plain(setup: &Setup) -> Result<Generated> {
             .collect()
     };
     let kn =
-        series_values(nm, &list(&|r, _| r.kn), "k_n", &names).map_err(|e| unsupported(setup, e))?;
+        series_values(nm, &list(&|r, _| r.kn), "k_n", names).map_err(|e| unsupported(setup, e))?;
     let cn = series_values(
         nm,
         &list(&|r, m| r.damping.cn(m.unwrap_or(0.0), r.kn).unwrap_or(0.0)),
         "c_n",
-        &names,
+        names,
     )
     .map_err(|e| unsupported(setup, e))?;
     // A pair without a tangential slot gets friction angle 0 below (the minimum of its two
@@ -724,30 +845,23 @@ fn generate_plain(setup: &Setup) -> Result<Generated> {
             .collect()
     };
     let ks =
-        series_values(nm, &tlist(&|t| t.ks), "k_s", &names).map_err(|e| unsupported(setup, e))?;
+        series_values(nm, &tlist(&|t| t.ks), "k_s", names).map_err(|e| unsupported(setup, e))?;
     let cs =
-        series_values(nm, &tlist(&|t| t.cs), "c_s", &names).map_err(|e| unsupported(setup, e))?;
+        series_values(nm, &tlist(&|t| t.cs), "c_s", names).map_err(|e| unsupported(setup, e))?;
     // Both Ip2s take the smaller friction angle of the two materials.
     let phi = min_values(
         nm,
         &list(&|r, _| r.tangential.map_or(0.0, |t| exact_angle(t.mu))),
         "friction angle",
-        &names,
+        names,
     )
     .map_err(|e| unsupported(setup, e))?;
     let cohfrict = if rolling {
-        Some(cohfrict_values(
-            setup,
-            &mut declared,
-            &pairs,
-            &kn,
-            &ks,
-            &names,
-        )?)
+        Some(cohfrict_values(setup, declared, pairs, &kn, &ks, names)?)
     } else {
         None
     };
-    let mats: Vec<MaterialValues> = (0..nm)
+    let mats = (0..nm)
         .map(|i| MaterialValues {
             kn: kn[i],
             cn: cn[i],
@@ -756,16 +870,23 @@ fn generate_plain(setup: &Setup) -> Result<Generated> {
             friction_angle: phi[i],
         })
         .collect();
-    let has_damping = pairs.iter().any(|p| p.2.damping != Damping::None);
-    let has_tangential = pairs.iter().any(|p| p.2.tangential.is_some());
+    Ok((mats, cohfrict))
+}
 
-    // Initial half-step velocities from the core's forces at t = 0 (the same law, under YADE's
-    // conventions: the first evaluation stores its increments).
+/// packing.csv with the initial half-step velocities, from the core's forces at t = 0 (the
+/// same law, under YADE's conventions: the first evaluation stores its increments).
+/// `history_forces`: the scene has damped, tangential or rolling forces, which then differ
+/// at step 0 if contacts exist.
+fn half_step_packing(
+    setup: &Setup,
+    declared: &mut Vec<String>,
+    history_forces: bool,
+) -> Result<String> {
     let mut as_yade = setup.clone();
     as_yade.conventions = conventions(setup.conventions);
     let w0 = crate::dem::World::new(&as_yade)?;
     let dt = setup.dt;
-    if w0.contact_count() > 0 && (has_damping || has_tangential || rolling) {
+    if w0.contact_count() > 0 && history_forces {
         declared.push(
             "contacts exist at t = 0: YADE's first force evaluation sees v(−dt/2), the core's \
              set-up evaluation v(0), so damped, tangential or rolling forces of step 0 differ by \
@@ -805,9 +926,18 @@ fn generate_plain(setup: &Setup) -> Result<Generated> {
         }
         packing.push('\n');
     }
+    Ok(packing)
+}
 
+/// The energy columns the script books and the trace columns it writes (name, unit).
+fn trace_layout(
+    setup: &Setup,
+    declared: &mut Vec<String>,
+    staged: bool,
+    has_tangential: bool,
+) -> (Vec<String>, Vec<(String, String)>) {
     let core_cols = crate::scene::columns::columns(setup);
-    let energy: Vec<&str> = core_cols
+    let energy: Vec<String> = core_cols
         .iter()
         .map(|c| c.0.as_str())
         .filter(|n| n.starts_with("e_"))
@@ -818,6 +948,7 @@ fn generate_plain(setup: &Setup) -> Result<Generated> {
             ) || (*n == "e_el_tangential")
                 || (*n == "e_total" && !has_tangential)
         })
+        .map(str::to_string)
         .collect();
     if has_tangential {
         declared.push(
@@ -831,7 +962,7 @@ fn generate_plain(setup: &Setup) -> Result<Generated> {
         .filter(|c| !c.0.starts_with("e_"))
         .cloned()
         .collect();
-    trace_columns.extend(energy.iter().map(|e| (e.to_string(), "J".to_string())));
+    trace_columns.extend(energy.iter().map(|e| (e.clone(), "J".to_string())));
     if staged {
         let kept = super::staged_columns(setup);
         let omitted: Vec<&str> = core_cols
@@ -847,41 +978,35 @@ fn generate_plain(setup: &Setup) -> Result<Generated> {
         ));
         trace_columns = kept;
     }
-    let columns: Vec<String> = trace_columns
-        .iter()
-        .map(|(n, u)| format!("{n} [{u}]"))
-        .collect();
+    (energy, trace_columns)
+}
 
-    // Planes: Box bodies (arm R − δ/2) or Wall bodies (arm R − δ), as the convention asks; a
-    // staged specimen's walls are frictionless Walls (the arm never acts).
-    let plane_kind = match setup.conventions.wall_torque_arm {
-        _ if staged => "wall",
-        WallTorqueArm::RMinusHalfDelta => "box",
-        WallTorqueArm::RMinusDelta => "wall",
-    };
-    let (mut lo, mut hi) = (
-        nalgebra::Vector3::repeat(f64::INFINITY),
-        nalgebra::Vector3::repeat(f64::NEG_INFINITY),
-    );
-    for s in &setup.spheres {
-        lo = lo.inf(&s.position);
-        hi = hi.sup(&s.position);
-    }
-    for p in &setup.planes {
-        lo = lo.inf(&p.point);
-        hi = hi.sup(&p.point);
-    }
-    let centre = (lo + hi) * 0.5;
-    let box_half = ((hi - lo).max() + 1.0) * 2.0;
+/// A real number in the script: YADE's `real` of the shortest round-trip text.
+fn real(x: f64) -> String {
+    format!("real({})", python_str(&num(x)))
+}
 
-    let r = |x: f64| format!("real({})", python_str(&num(x)));
+fn line(s: &mut String, t: &str) {
+    s.push_str(t);
+    s.push('\n');
+}
+
+fn render(plan: &Plan) -> String {
     let mut s = String::new();
-    let line = |s: &mut String, t: &str| {
-        s.push_str(t);
-        s.push('\n');
-    };
+    render_header(plan, &mut s);
+    s.push_str(PRELUDE);
+    line(&mut s, "");
+    render_scene(plan, &mut s);
+    render_body(plan, &mut s);
+    s
+}
+
+/// The comment block: where the script comes from, how to run it, what maps to what, and
+/// the declared approximations.
+fn render_header(plan: &Plan, s: &mut String) {
+    let setup = plan.setup;
     line(
-        &mut s,
+        s,
         // Not the scene file's path: the files (and their hash, which says whether a stored
         // reference is stale) depend on what the scene says, not on where it lies.
         &format!(
@@ -890,36 +1015,36 @@ fn generate_plain(setup: &Setup) -> Result<Generated> {
         ),
     );
     line(
-        &mut s,
+        s,
         &format!(
             "# Generated by crossdem {}; do not edit, regenerate with",
             env!("CARGO_PKG_VERSION")
         ),
     );
     line(
-        &mut s,
+        s,
         &format!(
             "#   crossdem generate {} --engine yade --out DIR",
             python_comment(&shell_word(&setup.name))
         ),
     );
-    line(&mut s, "#");
+    line(s, "#");
     line(
-        &mut s,
+        s,
         "# Run it as crossdem does, YADE as a plain module (no TCP prompt, no XML-RPC server):",
     );
     line(
-        &mut s,
+        s,
         "#   OMP_NUM_THREADS=1 PYTHONPATH=/usr/lib/x86_64-linux-gnu/yade-double/py \\",
     );
-    line(&mut s, "#     /usr/bin/python3.11 script.py trace.csv");
+    line(s, "#     /usr/bin/python3.11 script.py trace.csv");
     line(
-        &mut s,
+        s,
         "# (other precisions: yade-longdouble, yade-float128, yade-mpfr150 in PYTHONPATH).",
     );
-    line(&mut s, "#");
-    line(&mut s, "# What maps to what:");
-    if rolling {
+    line(s, "#");
+    line(s, "# What maps to what:");
+    if plan.rolling {
         for t in [
             "#   contact law      CohFrictMat + Ip2_CohFrictMat_CohFrictMat_CohFrictPhys (no cohesion) +",
             "#                    Law2_ScGeom6D_CohFrictPhys_CohesionMoment(always_use_moment_law=True,",
@@ -933,7 +1058,7 @@ fn generate_plain(setup: &Setup) -> Result<Generated> {
             "#                    minimum: each material below carries the value that makes every pair's",
             "#                    combination equal to the scene's rule",
         ] {
-            line(&mut s, t);
+            line(s, t);
         }
     } else {
         for t in [
@@ -944,15 +1069,19 @@ fn generate_plain(setup: &Setup) -> Result<Generated> {
             "#                    each material below carries the value that makes every pair's",
             "#                    combination equal to the scene's rule (2·k for a like pair)",
         ] {
-            line(&mut s, t);
+            line(s, t);
         }
     }
     line(
-        &mut s,
+        s,
         &format!(
             "#   planes           {} bodies ({})",
-            if plane_kind == "box" { "Box" } else { "Wall" },
-            if plane_kind == "box" {
+            if plan.plane_kind == "box" {
+                "Box"
+            } else {
+                "Wall"
+            },
+            if plan.plane_kind == "box" {
                 "torque arm R − δ/2"
             } else {
                 "torque arm R − δ"
@@ -960,45 +1089,130 @@ fn generate_plain(setup: &Setup) -> Result<Generated> {
         ),
     );
     line(
-        &mut s,
+        s,
         "#   integrator       NewtonIntegrator(damping=0) leapfrog; velocities start at v(−dt/2) =",
     );
     line(
-        &mut s,
+        s,
         "#                    v0 − a0·dt/2 (packing.csv) so that positions match velocity Verlet",
     );
     line(
-        &mut s,
+        s,
         "#   trace            a PyRunner between InteractionLoop and NewtonIntegrator records",
     );
-    line(&mut s, "#                    synchronous velocities v_n = v_{n−1/2} + a_n·dt/2, the energies and t = iter·dt");
-    for d in &declared {
+    line(s, "#                    synchronous velocities v_n = v_{n−1/2} + a_n·dt/2, the energies and t = iter·dt");
+    for d in &plan.declared {
         line(
-            &mut s,
+            s,
             &format!("# DECLARED APPROXIMATION: {}", python_comment(d)),
         );
     }
-    line(&mut s, "");
-    s.push_str(PRELUDE);
-    line(&mut s, "");
-    line(&mut s, "# ---- the scene ----");
-    line(&mut s, &format!("DT = {}", r(dt)));
-    line(&mut s, &format!("NSTEPS = {}", setup.steps));
-    line(&mut s, &format!("EVERY = {}", setup.output_every));
+    line(s, "");
+}
+
+/// The scene's constants: time, gravity, the materials, planes, tracked bodies and columns.
+fn render_scene(plan: &Plan, s: &mut String) {
+    let setup = plan.setup;
+    let r = real;
+    line(s, "# ---- the scene ----");
+    line(s, &format!("DT = {}", r(setup.dt)));
+    line(s, &format!("NSTEPS = {}", setup.steps));
+    line(s, &format!("EVERY = {}", setup.output_every));
     let g = setup.gravity;
     line(
-        &mut s,
+        s,
         &format!("GRAVITY = Vector3({}, {}, {})", r(g.x), r(g.y), r(g.z)),
     );
     line(
-        &mut s,
+        s,
         "PACKING = 'packing.csv'  # material index, radius, mass, position, v(−dt/2), ω(−dt/2)",
     );
+    render_materials(plan, s);
+    let fixed: Vec<String> = (0..setup.spheres.len())
+        .filter(|&i| setup.spheres[i].fixed)
+        .map(|i| i.to_string())
+        .collect();
     line(
-        &mut s,
-        "# Per-material values (series halves of the rules):",
+        s,
+        &format!(
+            "FIXED = [{}]  # spheres held in place (dynamic = False)",
+            fixed.join(", ")
+        ),
     );
-    for (a, b, rule, m, wall) in &pairs {
+    line(s, &format!("PLANE_KIND = {}", python_str(plan.plane_kind)));
+    line(
+        s,
+        "PLANES = [  # name, material index, axis, side the spheres live on, position",
+    );
+    for p in &setup.planes {
+        let (axis, sense) = axis_of(&p.normal).expect("checked by plan");
+        line(
+            s,
+            &format!(
+                "    ({}, {}, {axis}, {sense}, {}),",
+                python_str(&p.name),
+                p.material,
+                r(p.point[axis])
+            ),
+        );
+    }
+    line(s, "]");
+    let centre = plan.centre;
+    line(
+        s,
+        &format!(
+            "CENTRE = ({}, {}, {})",
+            r(centre.x),
+            r(centre.y),
+            r(centre.z)
+        ),
+    );
+    line(s, &format!("BOX_HALF = {}", r(plan.box_half)));
+    line(s, "TRACK = [  # sphere index, fields");
+    for t in &setup.track {
+        let f: Vec<String> = t
+            .fields
+            .iter()
+            .map(|f: &Field| python_str(f.name()))
+            .collect();
+        line(
+            s,
+            &format!(
+                "    ({}, [{}]),  # {}",
+                t.body,
+                f.join(", "),
+                python_comment(&t.name)
+            ),
+        );
+    }
+    line(s, "]");
+    let py_bool = |b: bool| if b { "True" } else { "False" };
+    line(s, &format!("HAS_DAMPING = {}", py_bool(plan.has_damping)));
+    line(
+        s,
+        &format!("HAS_TANGENTIAL = {}", py_bool(plan.has_tangential)),
+    );
+    line(s, "ENERGY_COLUMNS = [");
+    for e in &plan.energy {
+        line(s, &format!("    {},", python_str(e)));
+    }
+    line(s, "]");
+    // Each cell already a CSV field: a name with a comma, quote or line break stays one cell of
+    // the header crossdem reads back.
+    line(s, "COLUMNS = [");
+    for c in &plan.columns {
+        line(s, &format!("    {},", python_str(&csv_field(c))));
+    }
+    line(s, "]");
+    line(s, "");
+}
+
+/// Each rule in a comment, then each material's values.
+fn render_materials(plan: &Plan, s: &mut String) {
+    let r = real;
+    let names = &plan.names;
+    line(s, "# Per-material values (series halves of the rules):");
+    for (a, b, rule, m, wall) in &plan.pairs {
         let c = match rule.damping {
             Damping::None => "no dashpot".to_string(),
             Damping::Ratio { zeta } => format!(
@@ -1018,7 +1232,7 @@ fn generate_plain(setup: &Setup) -> Result<Generated> {
             ),
         };
         line(
-            &mut s,
+            s,
             &format!(
                 "#   {}–{} ({}): k_n = {} N/m, {c}, {t}",
                 python_comment(&names[*a]),
@@ -1033,18 +1247,18 @@ fn generate_plain(setup: &Setup) -> Result<Generated> {
         );
     }
     line(
-        &mut s,
+        s,
         &format!(
             "MATERIAL_KIND = {}",
-            python_str(if rolling { "cohfrict" } else { "viscel" })
+            python_str(if plan.rolling { "cohfrict" } else { "viscel" })
         ),
     );
     line(
-        &mut s,
+        s,
         "MATERIALS = [  # in the scene's order: packing.csv and PLANES give the index",
     );
-    for (i, m) in mats.iter().enumerate() {
-        let values = match &cohfrict {
+    for (i, m) in plan.mats.iter().enumerate() {
+        let values = match &plan.cohfrict {
             None => format!(
                 "kn={}, cn={}, ks={}, cs={}, frictionAngle={}",
                 r(m.kn),
@@ -1063,98 +1277,20 @@ fn generate_plain(setup: &Setup) -> Result<Generated> {
             ),
         };
         line(
-            &mut s,
+            s,
             &format!("    dict({values}),  # {}", python_comment(&names[i])),
         );
     }
-    line(&mut s, "]");
-    let fixed: Vec<String> = (0..setup.spheres.len())
-        .filter(|&i| setup.spheres[i].fixed)
-        .map(|i| i.to_string())
-        .collect();
-    line(
-        &mut s,
-        &format!(
-            "FIXED = [{}]  # spheres held in place (dynamic = False)",
-            fixed.join(", ")
-        ),
-    );
-    line(&mut s, &format!("PLANE_KIND = {}", python_str(plane_kind)));
-    line(
-        &mut s,
-        "PLANES = [  # name, material index, axis, side the spheres live on, position",
-    );
-    for p in &setup.planes {
-        let (axis, sense) = axis_of(&p.normal).expect("checked above");
-        line(
-            &mut s,
-            &format!(
-                "    ({}, {}, {axis}, {sense}, {}),",
-                python_str(&p.name),
-                p.material,
-                r(p.point[axis])
-            ),
-        );
-    }
-    line(&mut s, "]");
-    line(
-        &mut s,
-        &format!(
-            "CENTRE = ({}, {}, {})",
-            r(centre.x),
-            r(centre.y),
-            r(centre.z)
-        ),
-    );
-    line(&mut s, &format!("BOX_HALF = {}", r(box_half)));
-    line(&mut s, "TRACK = [  # sphere index, fields");
-    for t in &setup.track {
-        let f: Vec<String> = t
-            .fields
-            .iter()
-            .map(|f: &Field| python_str(f.name()))
-            .collect();
-        line(
-            &mut s,
-            &format!(
-                "    ({}, [{}]),  # {}",
-                t.body,
-                f.join(", "),
-                python_comment(&t.name)
-            ),
-        );
-    }
-    line(&mut s, "]");
-    line(
-        &mut s,
-        &format!(
-            "HAS_DAMPING = {}",
-            if has_damping { "True" } else { "False" }
-        ),
-    );
-    line(
-        &mut s,
-        &format!(
-            "HAS_TANGENTIAL = {}",
-            if has_tangential { "True" } else { "False" }
-        ),
-    );
-    line(&mut s, "ENERGY_COLUMNS = [");
-    for e in &energy {
-        line(&mut s, &format!("    {},", python_str(e)));
-    }
-    line(&mut s, "]");
-    // Each cell already a CSV field: a name with a comma, quote or line break stays one cell of
-    // the header crossdem reads back.
-    line(&mut s, "COLUMNS = [");
-    for c in &columns {
-        line(&mut s, &format!("    {},", python_str(&csv_field(c))));
-    }
-    line(&mut s, "]");
-    line(&mut s, "");
-    if staged {
+    line(s, "]");
+}
+
+/// The run itself: the plain body, or the staged one (with the tracked rows `crossdem diff`
+/// asks for).
+fn render_body(plan: &Plan, s: &mut String) {
+    let setup = plan.setup;
+    if plan.staged {
         s.push_str(&staged_constants(setup));
-        line(&mut s, "");
+        line(s, "");
         if setup.track.is_empty() {
             s.push_str(BODY_STAGED);
         } else {
@@ -1171,11 +1307,6 @@ fn generate_plain(setup: &Setup) -> Result<Generated> {
     } else {
         s.push_str(BODY);
     }
-    Ok(Generated {
-        files: vec![("script.py".into(), s), ("packing.csv".into(), packing)],
-        declared,
-        columns: trace_columns,
-    })
 }
 
 /// The environment of a run: the installation's, with `opts.yade_threads` OpenMP threads.

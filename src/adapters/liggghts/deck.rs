@@ -223,16 +223,83 @@ fn limit_force(rules: &[(String, ContactRule)], what: &str) -> std::result::Resu
 /// Builds the plan of a scene, or why LIGGGHTS cannot run it exactly.
 pub fn plan(setup: &Setup) -> Result<Plan> {
     let names: Vec<&str> = setup.materials.iter().map(|m| m.name.as_str()).collect();
-    let nm = names.len();
-    let mut declared = Vec::new();
+    let staged = !setup.stages.is_empty();
+    let axes = check_scene(setup, staged)?;
+    let acting = acting_rules(setup, &names);
+    check_rules(setup, &acting.all)?;
+    let has_tangential = acting.all.iter().any(|r| r.1.tangential.is_some());
+    let has_rolling = acting.all.iter().any(|r| r.1.rolling.is_some());
+    let has_damping = acting.all.iter().any(|r| r.1.damping != Damping::None);
 
+    let limit_pair = limit_force(
+        &acting
+            .pairs
+            .iter()
+            .map(|(a, b, r)| (label(&names, *a, *b), *r))
+            .collect::<Vec<_>>(),
+        "all sphere–sphere contacts (pair_style)",
+    )
+    .map_err(|e| unsupported(setup, e))?;
+    let (types, sphere_type) = atom_types(setup, &acting)?;
+    let walls = walls(setup, &names, &axes, &acting, &types, staged)?;
+    let mut declared = Vec::new();
+    declare_conventions(setup, &mut declared, &acting, has_tangential, has_rolling)?;
+    let (columns, omitted) = trace_columns(
+        setup,
+        &mut declared,
+        staged,
+        has_damping,
+        has_tangential,
+        has_rolling,
+    );
+    let thermo = if staged {
+        super::staged::thermo(setup, &columns)
+    } else {
+        thermo(setup, &columns, &walls)
+    };
+
+    // Normal stiffness per type pair (also what the parser weighs dumped overlaps with).
+    let nt = types.len();
+    let kn: Vec<Vec<f64>> = (0..nt)
+        .map(|i| {
+            (0..nt)
+                .map(|j| type_rule(setup, &types, i, j).map_or(0.0, |r| r.kn))
+                .collect()
+        })
+        .collect();
+
+    Ok(Plan {
+        types,
+        sphere_type,
+        walls,
+        kn,
+        thermo,
+        pair_dump: !staged && setup.spheres.len() >= 2,
+        columns,
+        omitted,
+        declared,
+        limit_pair,
+        rolling: has_rolling,
+        every: setup.output_every,
+        steps: setup.steps,
+        staged,
+        contacts: false,
+    })
+}
+
+/// A rule's pair of materials, for messages.
+fn label(names: &[&str], a: usize, b: usize) -> String {
+    format!("`{}`–`{}`", names[a], names[b])
+}
+
+/// What no deck can hold; the planes' (axis, sense), all axis-aligned (primitive walls).
+fn check_scene(setup: &Setup, staged: bool) -> Result<Vec<(usize, f64)>> {
     if setup.spheres.is_empty() {
         return Err(unsupported(
             setup,
             "the scene has no spheres; a LIGGGHTS deck needs at least one atom",
         ));
     }
-    let staged = !setup.stages.is_empty();
     if staged && setup.spheres.iter().any(|s| s.fixed) {
         return Err(unsupported(
             setup,
@@ -254,7 +321,6 @@ pub fn plan(setup: &Setup) -> Result<Plan> {
         ));
     }
 
-    // Planes: axis-aligned only (primitive walls).
     let mut axes = Vec::new();
     for p in &setup.planes {
         match axis_of(&p.normal) {
@@ -274,25 +340,37 @@ pub fn plan(setup: &Setup) -> Result<Plan> {
             }
         }
     }
+    Ok(axes)
+}
 
-    // The rules that can act, labelled for messages.
+/// The rules that can act.
+struct ActingRules {
+    /// Sphere–sphere: (material a ≤ b, rule).
+    pairs: Vec<(usize, usize, ContactRule)>,
+    /// Per plane: (sphere material, rule).
+    walls: Vec<Vec<(usize, ContactRule)>>,
+    /// Both, labelled for messages; `true` for a sphere–plane rule.
+    all: Vec<(String, ContactRule, bool)>,
+}
+
+fn acting_rules(setup: &Setup, names: &[&str]) -> ActingRules {
+    let nm = names.len();
     let mut count = vec![0usize; nm];
     for s in &setup.spheres {
         count[s.material] += 1;
     }
-    let label = |a: usize, b: usize| format!("`{}`–`{}`", names[a], names[b]);
-    let mut pair_rules: Vec<(usize, usize, ContactRule)> = Vec::new();
+    let mut pairs: Vec<(usize, usize, ContactRule)> = Vec::new();
     for a in 0..nm {
         for b in a..nm {
             if count[a] == 0 || count[b] == 0 || (a == b && count[a] < 2) {
                 continue;
             }
             if let Some(r) = setup.rule(a, b) {
-                pair_rules.push((a, b, *r));
+                pairs.push((a, b, *r));
             }
         }
     }
-    let mut wall_rules: Vec<Vec<(usize, ContactRule)>> = Vec::new();
+    let mut walls: Vec<Vec<(usize, ContactRule)>> = Vec::new();
     for p in &setup.planes {
         let mut v = Vec::new();
         for (a, &c) in count.iter().enumerate() {
@@ -302,19 +380,23 @@ pub fn plan(setup: &Setup) -> Result<Plan> {
                 }
             }
         }
-        wall_rules.push(v);
+        walls.push(v);
     }
-    let all_rules: Vec<(String, ContactRule, bool)> = pair_rules
+    let all: Vec<(String, ContactRule, bool)> = pairs
         .iter()
-        .map(|(a, b, r)| (label(*a, *b), *r, false))
+        .map(|(a, b, r)| (label(names, *a, *b), *r, false))
         .chain(setup.planes.iter().enumerate().flat_map(|(i, p)| {
-            wall_rules[i]
+            walls[i]
                 .iter()
-                .map(move |(a, r)| (label(*a, p.material), *r, true))
+                .map(move |(a, r)| (label(names, *a, p.material), *r, true))
         }))
         .collect();
+    ActingRules { pairs, walls, all }
+}
 
-    for (l, r, wall) in &all_rules {
+/// The rules LIGGGHTS' granular models cannot reproduce.
+fn check_rules(setup: &Setup, all_rules: &[(String, ContactRule, bool)]) -> Result<()> {
+    for (l, r, wall) in all_rules {
         if let Some(t) = r.tangential {
             if t.cs > 0.0 {
                 return Err(unsupported(
@@ -367,31 +449,25 @@ pub fn plan(setup: &Setup) -> Result<Plan> {
             ));
         }
     }
-    let has_tangential = all_rules.iter().any(|r| r.1.tangential.is_some());
-    let has_rolling = all_rules.iter().any(|r| r.1.rolling.is_some());
-    let has_damping = all_rules.iter().any(|r| r.1.damping != Damping::None);
+    Ok(())
+}
 
-    let limit_pair = limit_force(
-        &pair_rules
-            .iter()
-            .map(|(a, b, r)| (label(*a, *b), *r))
-            .collect::<Vec<_>>(),
-        "all sphere–sphere contacts (pair_style)",
-    )
-    .map_err(|e| unsupported(setup, e))?;
-
-    // Atom types: sphere materials, split by mass where a damping ratio needs m* per type pair.
-    let ratio_material: Vec<bool> = (0..nm)
-        .map(|m| {
-            pair_rules
-                .iter()
-                .any(|(a, b, r)| (*a == m || *b == m) && matches!(r.damping, Damping::Ratio { .. }))
-                || wall_rules
+/// Atom types: sphere materials, split by mass where a damping ratio needs m* per type pair,
+/// then one per plane material; and the 1-based type of each sphere.
+fn atom_types(setup: &Setup, acting: &ActingRules) -> Result<(Vec<AtomType>, Vec<usize>)> {
+    let nm = setup.materials.len();
+    let ratio_material: Vec<bool> =
+        (0..nm)
+            .map(|m| {
+                acting.pairs.iter().any(|(a, b, r)| {
+                    (*a == m || *b == m) && matches!(r.damping, Damping::Ratio { .. })
+                }) || acting
+                    .walls
                     .iter()
                     .flatten()
                     .any(|(a, r)| *a == m && matches!(r.damping, Damping::Ratio { .. }))
-        })
-        .collect();
+            })
+            .collect();
     // One type per (material, mass where a damping ratio needs it), found through a map so that
     // the plan stays linear in the number of spheres (a linear scan of the types made 1e5
     // spheres of distinct masses take 5 s before the refusal below).
@@ -456,6 +532,18 @@ pub fn plan(setup: &Setup) -> Result<Plan> {
             ),
         ));
     }
+    Ok((types, sphere_type))
+}
+
+/// One primitive wall fix per plane, each with the limitForce its rules agree on.
+fn walls(
+    setup: &Setup,
+    names: &[&str],
+    axes: &[(usize, f64)],
+    acting: &ActingRules,
+    types: &[AtomType],
+    staged: bool,
+) -> Result<Vec<Wall>> {
     let plane_type = |mat: usize| {
         types
             .iter()
@@ -463,14 +551,12 @@ pub fn plan(setup: &Setup) -> Result<Plan> {
             .expect("every plane material has a type")
             + 1
     };
-
-    // Walls.
     let mut walls = Vec::new();
     for (i, p) in setup.planes.iter().enumerate() {
         let (axis, sense) = axes[i];
-        let rules: Vec<(String, ContactRule)> = wall_rules[i]
+        let rules: Vec<(String, ContactRule)> = acting.walls[i]
             .iter()
-            .map(|(a, r)| (label(*a, p.material), *r))
+            .map(|(a, r)| (label(names, *a, p.material), *r))
             .collect();
         let limit = limit_force(&rules, &format!("plane `{}` (one fix wall/gran)", p.name))
             .map_err(|e| unsupported(setup, e))?;
@@ -492,8 +578,17 @@ pub fn plan(setup: &Setup) -> Result<Plan> {
              mesh wall fix, with one limitForce setting",
         ));
     }
+    Ok(walls)
+}
 
-    // Conventions.
+/// The approximations the scene's conventions and initial state make in LIGGGHTS.
+fn declare_conventions(
+    setup: &Setup,
+    declared: &mut Vec<String>,
+    acting: &ActingRules,
+    has_tangential: bool,
+    has_rolling: bool,
+) -> Result<()> {
     if has_tangential && setup.conventions.tangential_history == HistoryUpdate::Rotate {
         declared.push(
             "the scene rotates the tangential history with the contact frame (YADE's convention); \
@@ -512,7 +607,8 @@ pub fn plan(setup: &Setup) -> Result<Plan> {
         );
     }
     if setup.conventions.wall_rolling_spin == WallRollingSpin::Omega
-        && wall_rules
+        && acting
+            .walls
             .iter()
             .flatten()
             .any(|(_, r)| r.rolling.is_some())
@@ -563,7 +659,19 @@ pub fn plan(setup: &Setup) -> Result<Plan> {
             );
         }
     }
-    // Trace columns: the core's, less what LIGGGHTS cannot report faithfully.
+    Ok(())
+}
+
+/// Trace columns: the core's, less what LIGGGHTS cannot report faithfully (those returned
+/// second, and declared).
+fn trace_columns(
+    setup: &Setup,
+    declared: &mut Vec<String>,
+    staged: bool,
+    has_damping: bool,
+    has_tangential: bool,
+    has_rolling: bool,
+) -> (Vec<(String, String)>, Vec<String>) {
     let core_cols = crate::scene::columns::columns(setup);
     let mut omitted: Vec<String> = core_cols
         .iter()
@@ -621,62 +729,35 @@ pub fn plan(setup: &Setup) -> Result<Plan> {
         .filter(|c| !omitted.contains(&c.0))
         .cloned()
         .collect();
+    (columns, omitted)
+}
 
-    // Thermo columns.
+/// The thermo columns of a plain deck: tracked fields, the walls' force, contact count and
+/// elastic energy, then the kinetic and potential energies.
+fn thermo(setup: &Setup, columns: &[(String, String)], walls: &[Wall]) -> Vec<(String, Quantity)> {
     let mut thermo = vec![("step".to_string(), Quantity::Step)];
-    if staged {
-        thermo = super::staged::thermo(setup, &columns);
-    } else {
-        for t in &setup.track {
-            for f in &t.fields {
-                let col = columns
-                    .iter()
-                    .position(|c| c.0 == format!("{}.{}", t.name, f.name()))
-                    .expect("tracked fields are core columns");
-                thermo.push((format!("v_t{col}"), Quantity::Field(col)));
-            }
+    for t in &setup.track {
+        for f in &t.fields {
+            let col = columns
+                .iter()
+                .position(|c| c.0 == format!("{}.{}", t.name, f.name()))
+                .expect("tracked fields are core columns");
+            thermo.push((format!("v_t{col}"), Quantity::Field(col)));
         }
-        for w in &walls {
-            thermo.push((format!("c_f{}", w.id), Quantity::WallForce(w.plane)));
-        }
-        for w in &walls {
-            thermo.push((format!("c_n{}", w.id), Quantity::WallContacts(w.plane)));
-        }
-        for w in &walls {
-            thermo.push((format!("c_e{}", w.id), Quantity::WallElastic(w.plane)));
-        }
-        thermo.push(("c_ke".into(), Quantity::KinTrans));
-        thermo.push(("c_rot".into(), Quantity::KinRot));
-        thermo.push(("c_pe".into(), Quantity::Pot));
     }
-
-    // Normal stiffness per type pair (also what the parser weighs dumped overlaps with).
-    let nt = types.len();
-    let kn: Vec<Vec<f64>> = (0..nt)
-        .map(|i| {
-            (0..nt)
-                .map(|j| type_rule(setup, &types, i, j).map_or(0.0, |r| r.kn))
-                .collect()
-        })
-        .collect();
-
-    Ok(Plan {
-        types,
-        sphere_type,
-        walls,
-        kn,
-        thermo,
-        pair_dump: !staged && setup.spheres.len() >= 2,
-        columns,
-        omitted,
-        declared,
-        limit_pair,
-        rolling: has_rolling,
-        every: setup.output_every,
-        steps: setup.steps,
-        staged,
-        contacts: false,
-    })
+    for w in walls {
+        thermo.push((format!("c_f{}", w.id), Quantity::WallForce(w.plane)));
+    }
+    for w in walls {
+        thermo.push((format!("c_n{}", w.id), Quantity::WallContacts(w.plane)));
+    }
+    for w in walls {
+        thermo.push((format!("c_e{}", w.id), Quantity::WallElastic(w.plane)));
+    }
+    thermo.push(("c_ke".into(), Quantity::KinTrans));
+    thermo.push(("c_rot".into(), Quantity::KinRot));
+    thermo.push(("c_pe".into(), Quantity::Pot));
+    thermo
 }
 
 /// The rule acting between two 0-based atom types, if such a contact can form.
@@ -825,13 +906,47 @@ pub fn render(setup: &Setup, plan: &Plan) -> Generated {
         .iter()
         .map(|m| liggghts_comment(&m.name))
         .collect();
-    let nt = plan.types.len();
     let mut s = String::new();
     macro_rules! line {
         ($($a:tt)*) => {{ let _ = writeln!(s, $($a)*); }};
     }
 
-    // ---- header ----
+    render_header(setup, plan, &names, &mut s);
+    render_particles(setup, plan, &mut s);
+    let model = render_contact_law(setup, plan, &mut s);
+    if plan.staged {
+        line!("");
+        gravity(setup, &mut s);
+        super::staged::render(setup, plan, &model, &mut s);
+        let mut files = vec![(DECK.into(), s), (PACKING.into(), packing(setup, plan))];
+        for w in &plan.walls {
+            files.push((super::staged::stl_name(w), super::staged::stl(setup, w)));
+        }
+        return Generated {
+            files,
+            declared: plan.declared.clone(),
+            columns: plan.columns.clone(),
+        };
+    }
+    render_walls(setup, plan, &model, &mut s);
+    render_trace(setup, plan, &mut s);
+    line!("");
+    line!("run             {}", setup.steps);
+
+    Generated {
+        files: vec![(DECK.into(), s), (PACKING.into(), packing(setup, plan))],
+        declared: plan.declared.clone(),
+        columns: plan.columns.clone(),
+    }
+}
+
+/// The comment block: how to run the deck, what maps to what, the rules, the omitted columns
+/// and the declared approximations.
+fn render_header(setup: &Setup, plan: &Plan, names: &[String], s: &mut String) {
+    macro_rules! line {
+        ($($a:tt)*) => {{ let _ = writeln!(s, $($a)*); }};
+    }
+
     // Not the scene file's path: the files (and their hash, which says whether a stored
     // reference is stale) depend on what the scene says, not on where it lies.
     line!(
@@ -865,29 +980,7 @@ pub fn render(setup: &Setup, plan: &Plan) -> Generated {
     line!("#   spheres        {PACKING} (read_data): atom ID = sphere index + 1, diameter 2r, position,");
     line!("#                  velocity, spin; then each mass set explicitly (the core's ρ·4/3·π·r³ or");
     line!("#                  the scene's mass: LIGGGHTS' own 4π/3·r³·ρ may differ by 1 ulp)");
-    let mut type_desc = Vec::new();
-    for (i, t) in plan.types.iter().enumerate() {
-        type_desc.push(if t.plane {
-            format!("{} = plane material `{}`", i + 1, names[t.material])
-        } else {
-            match (
-                t.mass,
-                plan.types
-                    .iter()
-                    .filter(|u| !u.plane && u.material == t.material)
-                    .count()
-                    > 1,
-            ) {
-                (Some(m), true) => format!(
-                    "{} = spheres of material `{}` with m = {} kg",
-                    i + 1,
-                    names[t.material],
-                    num(m)
-                ),
-                _ => format!("{} = spheres of material `{}`", i + 1, names[t.material]),
-            }
-        });
-    }
+    let type_desc = type_descriptions(plan, names);
     line!("#   atom types     {}", type_desc.join("; "));
     line!("#   normal law     pair_style gran / fix wall/gran model hooke/stiffness: f_n = k_n·δ + c_n·δ̇");
     line!("#                  with k_n = kn and c_n = gamman_abs of the type pair (absolute_damping on;");
@@ -928,6 +1021,55 @@ pub fn render(setup: &Setup, plan: &Plan) -> Generated {
     line!("#                  v_ variable would see it rounded to %.15g.");
     line!("#");
     line!("# Contact rules of the scene:");
+    rule_comments(setup, plan, names, s);
+    if !plan.omitted.is_empty() {
+        line!("#");
+        line!(
+            "# Not in the LIGGGHTS trace: {}",
+            liggghts_comment(&plan.omitted.join(", "))
+        );
+    }
+    for d in &plan.declared {
+        line!("# DECLARED APPROXIMATION: {}", liggghts_comment(d));
+    }
+    line!("");
+}
+
+/// Names each atom type for the header.
+fn type_descriptions(plan: &Plan, names: &[String]) -> Vec<String> {
+    let mut type_desc = Vec::new();
+    for (i, t) in plan.types.iter().enumerate() {
+        type_desc.push(if t.plane {
+            format!("{} = plane material `{}`", i + 1, names[t.material])
+        } else {
+            match (
+                t.mass,
+                plan.types
+                    .iter()
+                    .filter(|u| !u.plane && u.material == t.material)
+                    .count()
+                    > 1,
+            ) {
+                (Some(m), true) => format!(
+                    "{} = spheres of material `{}` with m = {} kg",
+                    i + 1,
+                    names[t.material],
+                    num(m)
+                ),
+                _ => format!("{} = spheres of material `{}`", i + 1, names[t.material]),
+            }
+        });
+    }
+    type_desc
+}
+
+/// One comment per distinct rule between the atom types that can touch.
+fn rule_comments(setup: &Setup, plan: &Plan, names: &[String], s: &mut String) {
+    macro_rules! line {
+        ($($a:tt)*) => {{ let _ = writeln!(s, $($a)*); }};
+    }
+
+    let nt = plan.types.len();
     let mut seen = Vec::new();
     for i in 0..nt {
         for j in i..nt {
@@ -963,17 +1105,12 @@ pub fn render(setup: &Setup, plan: &Plan) -> Generated {
             }
         }
     }
-    if !plan.omitted.is_empty() {
-        line!("#");
-        line!(
-            "# Not in the LIGGGHTS trace: {}",
-            liggghts_comment(&plan.omitted.join(", "))
-        );
+}
+
+fn render_particles(setup: &Setup, plan: &Plan, s: &mut String) {
+    macro_rules! line {
+        ($($a:tt)*) => {{ let _ = writeln!(s, $($a)*); }};
     }
-    for d in &plan.declared {
-        line!("# DECLARED APPROXIMATION: {}", liggghts_comment(d));
-    }
-    line!("");
 
     // ---- domain and particles ----
     line!("# ---- domain and particles ----");
@@ -1016,7 +1153,16 @@ pub fn render(setup: &Setup, plan: &Plan) -> Generated {
     line!("neighbor        {} bin", num(skin));
     line!("neigh_modify    delay 0 every 1 check yes");
     line!("");
+}
 
+/// The property matrices and the pair style; returns the model keywords the wall fixes
+/// repeat.
+fn render_contact_law(setup: &Setup, plan: &Plan, s: &mut String) -> String {
+    macro_rules! line {
+        ($($a:tt)*) => {{ let _ = writeln!(s, $($a)*); }};
+    }
+
+    let nt = plan.types.len();
     // ---- contact properties ----
     line!(
         "# ---- contact properties, one matrix per property over atom types {} ----",
@@ -1032,29 +1178,29 @@ pub fn render(setup: &Setup, plan: &Plan) -> Generated {
             .collect()
     };
     let rule = |i: usize, j: usize| type_rule(setup, &plan.types, i, j);
-    matrix(&mut s, "p_kn", "kn", &plan.kn);
+    matrix(s, "p_kn", "kn", &plan.kn);
     matrix(
-        &mut s,
+        s,
         "p_kt",
         "kt",
         &mat(&|i, j| rule(i, j).and_then(|r| r.tangential).map_or(0.0, |t| t.ks)),
     );
     matrix(
-        &mut s,
+        s,
         "p_gn",
         "gamman_abs",
         &mat(&|i, j| type_cn(setup, &plan.types, i, j)),
     );
-    matrix(&mut s, "p_gt", "gammat_abs", &mat(&|_, _| 0.0));
+    matrix(s, "p_gt", "gammat_abs", &mat(&|_, _| 0.0));
     matrix(
-        &mut s,
+        s,
         "p_mu",
         "coefficientFriction",
         &mat(&|i, j| rule(i, j).and_then(|r| r.tangential).map_or(0.0, |t| t.mu)),
     );
     if plan.rolling {
         matrix(
-            &mut s,
+            s,
             "p_mur",
             "coefficientRollingFriction",
             &mat(&|i, j| rule(i, j).and_then(|r| r.rolling).map_or(0.0, |r| r.mu_r)),
@@ -1074,20 +1220,15 @@ pub fn render(setup: &Setup, plan: &Plan) -> Generated {
     );
     line!("pair_coeff      * *");
     line!("timestep        {}", num(setup.dt));
-    if plan.staged {
-        line!("");
-        gravity(setup, &mut s);
-        super::staged::render(setup, plan, &model, &mut s);
-        let mut files = vec![(DECK.into(), s), (PACKING.into(), packing(setup, plan))];
-        for w in &plan.walls {
-            files.push((super::staged::stl_name(w), super::staged::stl(setup, w)));
-        }
-        return Generated {
-            files,
-            declared: plan.declared.clone(),
-            columns: plan.columns.clone(),
-        };
+    model
+}
+
+/// The primitive wall fixes, gravity and the integrator of a plain deck.
+fn render_walls(setup: &Setup, plan: &Plan, model: &str, s: &mut String) {
+    macro_rules! line {
+        ($($a:tt)*) => {{ let _ = writeln!(s, $($a)*); }};
     }
+
     line!("");
     line!("# ---- planes: store_force before the model settings (LIGGGHTS' keyword order) ----");
     let axis = ["xplane", "yplane", "zplane"];
@@ -1110,8 +1251,7 @@ pub fn render(setup: &Setup, plan: &Plan) -> Generated {
             on_off(w.limit_force)
         );
     }
-    gravity(setup, &mut s);
-    let g = setup.gravity;
+    gravity(setup, s);
     let fixed: Vec<String> = (0..setup.spheres.len())
         .filter(|&i| setup.spheres[i].fixed)
         .map(|i| (i + 1).to_string())
@@ -1126,9 +1266,17 @@ pub fn render(setup: &Setup, plan: &Plan) -> Generated {
         line!("fix             integr mobile nve/sphere");
     }
     line!("");
+}
+
+/// The computes, variables, thermo columns and dumps the trace is read from.
+fn render_trace(setup: &Setup, plan: &Plan, s: &mut String) {
+    macro_rules! line {
+        ($($a:tt)*) => {{ let _ = writeln!(s, $($a)*); }};
+    }
 
     // ---- output ----
     line!("# ---- trace ----");
+    let g = setup.gravity;
     line!("compute         ke all ke");
     line!("compute         rot all erotate/sphere");
     let mut pot = Vec::new();
@@ -1231,14 +1379,6 @@ pub fn render(setup: &Setup, plan: &Plan) -> Generated {
     }
     if plan.contacts {
         s.push_str(&contact_output(plan, true, false));
-    }
-    line!("");
-    line!("run             {}", setup.steps);
-
-    Generated {
-        files: vec![(DECK.into(), s), (PACKING.into(), packing(setup, plan))],
-        declared: plan.declared.clone(),
-        columns: plan.columns.clone(),
     }
 }
 

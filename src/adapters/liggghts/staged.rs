@@ -206,11 +206,20 @@ pub fn render(setup: &Setup, plan: &Plan, model: &str, out: &mut String) {
         .as_ref()
         .expect("staged scenes have a specimen");
     let x = Expr { setup, plan, sp };
+    render_walls(&x, model, out);
+    render_snapshot(&x, out);
+    render_trace(&x, out);
+    render_motion(&x, out);
+    render_stages(&x, out);
+}
+
+/// One mesh per plane, all in the one mesh wall fix LIGGGHTS allows.
+fn render_walls(x: &Expr, model: &str, out: &mut String) {
+    let (setup, plan) = (x.setup, x.plan);
+    let axis = ["x", "y", "z"];
     macro_rules! line {
         ($($a:tt)*) => {{ let _ = writeln!(out, $($a)*); }};
     }
-    let axis = ["x", "y", "z"];
-    let response = crate::dem::specimen::plane_responses(setup);
 
     line!("# ---- walls: one mesh and one fix wall/gran per plane ----");
     for w in &plan.walls {
@@ -246,6 +255,16 @@ pub fn render(setup: &Setup, plan: &Plan, model: &str, out: &mut String) {
     );
     line!("fix             integr all nve/sphere");
     line!("");
+}
+
+/// The end-of-step copy of each wall's force, position and contact count.
+fn render_snapshot(x: &Expr, out: &mut String) {
+    let plan = x.plan;
+    let axis = ["x", "y", "z"];
+    macro_rules! line {
+        ($($a:tt)*) => {{ let _ = writeln!(out, $($a)*); }};
+    }
+
     line!("# ---- the state of t_n, copied at the end of every step: per wall its force along the");
     line!("# axis (on the mesh), its position, and the spheres with δ > 0 against it ----");
     let mut snap = Vec::new();
@@ -272,8 +291,15 @@ pub fn render(setup: &Setup, plan: &Plan, model: &str, out: &mut String) {
         snap.join(" ")
     );
     line!("");
+}
 
-    // ---- trace ----
+/// Each trace column as a formula, and the thermo output.
+fn render_trace(x: &Expr, out: &mut String) {
+    let (setup, plan) = (x.setup, x.plan);
+    macro_rules! line {
+        ($($a:tt)*) => {{ let _ = writeln!(out, $($a)*); }};
+    }
+
     line!("# ---- trace: every column a self-contained formula over f_snap ----");
     line!("variable        speed atom sqrt(vx*vx+vy*vy+vz*vz)");
     line!("compute         msp all reduce ave v_speed");
@@ -283,7 +309,6 @@ pub fn render(setup: &Setup, plan: &Plan, model: &str, out: &mut String) {
     line!("compute         rot all erotate/sphere");
     let solid = crate::dem::specimen::solid_volume(setup);
     let n = setup.spheres.len();
-    let h0_initial = setup.planes[sp.walls[2][1]].point[2] - setup.planes[sp.walls[2][0]].point[2];
     // The stage index is an index-style variable advanced with `next`: redefining a variable
     // removes it and renumbers every later one, and thermo and fix move/mesh keep the numbers
     // they looked up at the first set-up (the `run … pre no` chunks do not look again).
@@ -347,8 +372,17 @@ pub fn render(setup: &Setup, plan: &Plan, model: &str, out: &mut String) {
     line!("thermo          {}", plan.every);
     line!("thermo_log      {}", super::deck::THERMO);
     line!("");
+}
 
-    // ---- wall motion ----
+/// Each moving wall's velocity over all stages, and the variables stage starts redefine.
+fn render_motion(x: &Expr, out: &mut String) {
+    let (setup, plan, sp) = (x.setup, x.plan, x.sp);
+    let response = crate::dem::specimen::plane_responses(setup);
+    let h0_initial = setup.planes[sp.walls[2][1]].point[2] - setup.planes[sp.walls[2][0]].point[2];
+    macro_rules! line {
+        ($($a:tt)*) => {{ let _ = writeln!(out, $($a)*); }};
+    }
+
     line!("# ---- wall motion: each moving plane's velocity along its axis, one formula over all");
     line!("# stages (the term of the current stage is the one that is not multiplied by 0) ----");
     line!("variable        zero equal 0.0");
@@ -404,6 +438,15 @@ pub fn render(setup: &Setup, plan: &Plan, model: &str, out: &mut String) {
         line!("compute         pgl all pair/gran/local id force_normal force_tangential history delta");
         out.push_str(&super::deck::contact_output(plan, true, true));
     }
+}
+
+/// Step 0, then one loop of run chunks per stage until its condition is met.
+fn render_stages(x: &Expr, out: &mut String) {
+    let (setup, plan) = (x.setup, x.plan);
+    macro_rules! line {
+        ($($a:tt)*) => {{ let _ = writeln!(out, $($a)*); }};
+    }
+
     line!("# step 0: set-up and its thermo row");
     line!("run             0 post no");
     let every = plan.every as u64;

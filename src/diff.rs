@@ -405,12 +405,19 @@ fn engine_log(setup: &Setup, trace: &Trace, c: &adapters::ContactLog) -> Log {
             let sprung = setup
                 .rule(mats.0, mats.1)
                 .is_some_and(|r| r.tangential.is_some());
+            // Split the total force along the normal, as the core's probe does: YADE's shear
+            // force, rotated to first order, keeps a normal part of order |f_t|·|Δn|² (5.7e-9 N
+            // of 5,394 N on rolling-pair), which a split of the law's parts would put on the
+            // other side of the ledger than the core's.
+            let total = n + nalgebra::Vector3::from(st.tangential);
+            let fn_ = total.dot(&dir);
+            let ft = total - dir * fn_;
             day.insert(
                 *key,
                 Cq {
                     delta: st.delta,
-                    fn_: n.dot(&dir),
-                    ft: st.tangential,
+                    fn_,
+                    ft: [ft.x, ft.y, ft.z],
                     spring: st.spring.filter(|_| sprung),
                     applied: st.applied,
                 },

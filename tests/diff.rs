@@ -92,6 +92,39 @@ fn yade_against_liggghts_names_the_step0_history() {
     assert!(text.contains("(`ball`) rolling spring (step 0)"), "{text}");
 }
 
+/// The reduced scene of a finding: `rolling-pair` (a sphere spinning on a fixed one, in
+/// contact at t = 0) parted from YADE at step 155 at 1e-9 under YADE's own conventions. Two
+/// causes, each one step deep: YADE's first evaluation sees v(−dt/2), which the core's set-up
+/// now sees too (`history_at_step0 = "store"`), and YADE twists the history about the previous
+/// normal, not the new one. With both, the bodies and the contact agree to round-off: at 1e-12
+/// over the first 200 steps (the set-up at v(0) parted at step 1 there, the new normal's twist
+/// at step 6).
+#[test]
+fn core_under_yade_conventions_follows_yade_from_a_spinning_start() {
+    if !common::have("yade", "diff rolling-pair crossdem@yade yade") {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let (code, text) = diff(
+        &[
+            "rolling-pair",
+            "crossdem@yade",
+            "yade",
+            "--rel",
+            "1e-12",
+            "--window",
+            "0,0.002",
+        ],
+        dir.path(),
+    );
+    assert_eq!(code, 0, "{text}");
+    assert!(text.contains("agree:"), "{text}");
+    assert!(
+        text.contains("every contact within the bound over the window"),
+        "the sides' own contact output agrees too: {text}"
+    );
+}
+
 /// The same law under the same conventions: the core and LIGGGHTS agree to 1e-9 over the
 /// whole damped drop (they agree to ~3e-13), and diff says so with exit 0.
 #[test]

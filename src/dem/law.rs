@@ -139,10 +139,12 @@ fn follow_normal(h: &mut SpringHistory, n_prev: V3, n: V3, k: &Kinematics, ctx: 
         HistoryUpdate::Project => h.s -= n * h.s.dot(&n),
         HistoryUpdate::Rotate => {
             // First-order rotation taking the old normal onto the new one, then the twist by
-            // the mean spin about the normal.
+            // the mean spin about the *old* normal, as YADE's ScGeom does: measured on
+            // rolling-pair, the new normal's twist leaves YADE by 5e-11 relative at step 1 (the
+            // two differ wherever the normal turns about an axis with a spin component along it).
             let tilt = n_prev.cross(&n);
             h.s -= h.s.cross(&tilt);
-            let twist = n * (0.5 * (k.w_a + k.w_b).dot(&n) * ctx.dt);
+            let twist = n_prev * (0.5 * (k.w_a + k.w_b).dot(&n_prev) * ctx.dt);
             h.s -= h.s.cross(&twist);
         }
     }

@@ -277,7 +277,66 @@ pub struct World {
 
 impl World {
     /// Builds the world and evaluates the forces at t = 0, so that the first step has a_0.
+    ///
+    /// Under `history_at_step0 = "store"` (YADE's) that evaluation is YADE's first one: a
+    /// leapfrog code starts from v(−dt/2) = v0 − a0·dt/2, so its first force evaluation, the
+    /// only one whose increments it stores at t = 0, sees the velocities half a step back, and
+    /// so do its dashpots. a0 depends on those forces, which depend on v(−dt/2): a fixed point,
+    /// contracting by about k·dt²/m per pass, so a few passes settle it to the last bit. The
+    /// world then starts from v0 with that a0 (velocity Verlet's first half kick lands on
+    /// v(dt/2) = v0 + a0·dt/2 = v(−dt/2) + a0·dt, the leapfrog's), and the YADE script is given
+    /// the same v(−dt/2) ([`World::half_step_back`]), so both evaluate the same first forces.
     pub fn new(setup: &Setup) -> Result<World> {
+        let v0: Vec<V3> = setup.spheres.iter().map(|s| s.velocity).collect();
+        let w0: Vec<V3> = setup.spheres.iter().map(|s| s.spin).collect();
+        let mut w = World::evaluated_at(setup, &v0, &w0)?;
+        if setup.conventions.history_at_step0 == HistoryAtStep0::Store && w.contact_count() > 0 {
+            // Eight passes: bitwise convergence takes two or three at any stable dt; a pass
+            // that still moves the last bit after eight changes nothing measurable.
+            for _ in 0..8 {
+                let (vb, wb) = w.half_step_back(setup);
+                let next = World::evaluated_at(setup, &vb, &wb)?;
+                let settled = next.force == w.force && next.torque == w.torque;
+                w = next;
+                if settled {
+                    break;
+                }
+            }
+            w.vel = v0;
+            w.omega = w0;
+            if w.integrator == Integrator::Accurate {
+                w.vel_sync = w.vel.clone();
+                w.omega_sync = w.omega.clone();
+            }
+        }
+        Ok(w)
+    }
+
+    /// Each sphere's velocity and spin half a step before t = 0, v0 − (f0/m + g)·dt/2 and
+    /// ω0 − τ0/I·dt/2, from this world's set-up forces (a fixed sphere keeps its own): where a
+    /// leapfrog code (YADE) starts so that its positions follow velocity Verlet's.
+    pub fn half_step_back(&self, setup: &Setup) -> (Vec<V3>, Vec<V3>) {
+        let h = 0.5 * setup.dt;
+        setup
+            .spheres
+            .iter()
+            .enumerate()
+            .map(|(i, s)| {
+                if s.fixed {
+                    (s.velocity, s.spin)
+                } else {
+                    let a = self.force[i] / s.mass + setup.gravity;
+                    (
+                        s.velocity - a * h,
+                        s.spin - self.torque[i] / s.inertia() * h,
+                    )
+                }
+            })
+            .unzip()
+    }
+
+    /// The world at t = 0 with its set-up forces evaluated at the given velocities.
+    fn evaluated_at(setup: &Setup, vel: &[V3], omega: &[V3]) -> Result<World> {
         let s = &setup.spheres;
         // A tenth of the smallest radius: a sphere crosses it in dozens of steps at any stable dt,
         // so the lists are rebuilt rarely and stay short.
@@ -291,8 +350,8 @@ impl World {
             step: 0,
             gravity: setup.gravity,
             pos: s.iter().map(|s| s.position).collect(),
-            vel: s.iter().map(|s| s.velocity).collect(),
-            omega: s.iter().map(|s| s.spin).collect(),
+            vel: vel.to_vec(),
+            omega: omega.to_vec(),
             force: vec![V3::zeros(); s.len()],
             torque: vec![V3::zeros(); s.len()],
             radius: s.iter().map(|s| s.radius).collect(),

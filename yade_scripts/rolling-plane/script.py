@@ -26,7 +26,6 @@
 #                    synchronous velocities v_n = v_{n−1/2} + a_n·dt/2, the energies and t = iter·dt
 # DECLARED APPROXIMATION: rule `ball`–`wall`: YADE rotates the tangential history with the contact frame; the scene asks for projection (LIGGGHTS'), which agrees to ~1e-9 relative once contact normals turn (docs/engines.md §5)
 # DECLARED APPROXIMATION: the scene feeds a plane's rolling spring ω·(R − δ/2)/(R − δ) (LIGGGHTS' wall spin); YADE's sees ω, so its sphere–plane alphaKr is (R − δs/2)/(R − δs) = 1.0013390676627643 at the static overlap δs = m·g/k_n = 0.001335491037041021 m: exact while δ = δs, off by (δ − δs)/(2R) relative in k_r otherwise
-# DECLARED APPROXIMATION: contacts exist at t = 0: YADE's first force evaluation sees v(−dt/2), the core's set-up evaluation v(0), so damped, tangential or rolling forces of step 0 differ by O(dt)
 # DECLARED APPROXIMATION: tangential dissipation is not booked in the YADE trace, so it has no e_diss_tangential_* or e_total column
 
 import sys

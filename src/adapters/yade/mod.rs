@@ -759,31 +759,17 @@ fn generate_plain(setup: &Setup) -> Result<Generated> {
     let has_damping = pairs.iter().any(|p| p.2.damping != Damping::None);
     let has_tangential = pairs.iter().any(|p| p.2.tangential.is_some());
 
-    // Initial half-step velocities from the core's forces at t = 0 (the same law, under YADE's
-    // conventions: the first evaluation stores its increments).
+    // Initial half-step velocities v(−dt/2) from the core's set-up under YADE's conventions,
+    // whose first evaluation is YADE's own (World::new): both see the same velocities, so the
+    // first forces agree to round-off, damped, tangential and rolling ones included.
     let mut as_yade = setup.clone();
     as_yade.conventions = conventions(setup.conventions);
     let w0 = crate::dem::World::new(&as_yade)?;
+    let (v_back, w_back) = w0.half_step_back(&as_yade);
     let dt = setup.dt;
-    if w0.contact_count() > 0 && (has_damping || has_tangential || rolling) {
-        declared.push(
-            "contacts exist at t = 0: YADE's first force evaluation sees v(−dt/2), the core's \
-             set-up evaluation v(0), so damped, tangential or rolling forces of step 0 differ by \
-             O(dt)"
-                .into(),
-        );
-    }
     let mut packing = String::from("material,radius,mass,x,y,z,vx,vy,vz,wx,wy,wz\n");
     for (i, s) in setup.spheres.iter().enumerate() {
-        let (v, w) = if s.fixed {
-            (s.velocity, s.spin)
-        } else {
-            let a = w0.force[i] / s.mass + setup.gravity;
-            (
-                s.velocity - a * (0.5 * dt),
-                s.spin - w0.torque[i] / s.inertia() * (0.5 * dt),
-            )
-        };
+        let (v, w) = (v_back[i], w_back[i]);
         let cells = [
             s.radius,
             s.mass,

@@ -176,6 +176,12 @@ pub const CANONICAL: &[Case] = &[
         text: include_str!("../cases/chung-ooi-3-alumina-e08.toml"),
         full: false,
     },
+    Case {
+        name: "chung-ooi-4-alumina",
+        file: "cases/chung-ooi-4-alumina.toml",
+        text: include_str!("../cases/chung-ooi-4-alumina.toml"),
+        full: false,
+    },
 ];
 
 /// The cases a plain `verify` runs, or with `full` every one.

@@ -257,5 +257,19 @@ pub(super) fn render(setup: &Setup, plan: &Plan) -> Generated {
          #                  γ_t = −2√(5/6)·β·√(m*·k_t) while sticking\n",
         1,
     );
+    // The rules as the linear stand-ins describe them would mislead: each Hertz rule instead.
+    let head = "# Contact rules of the scene:\n";
+    if let Some(at) = text.find(head) {
+        let from = at + head.len();
+        let mut to = from;
+        while text[to..].starts_with("#   types") {
+            to += text[to..].find('\n').map_or(text.len() - to, |k| k + 1);
+        }
+        let lines: String = crate::dem::hertz::describe(&setup.rules)
+            .iter()
+            .map(|l| format!("#   {}\n", crate::adapters::quote::liggghts_comment(l)))
+            .collect();
+        text.replace_range(from..to, &lines);
+    }
     g
 }

@@ -313,6 +313,8 @@ struct Cq {
     fn_: f64,
     ft: [f64; 3],
     spring: Option<[f64; 3]>,
+    /// The rolling slot's moment on the second body (N·m): state, like the spring.
+    rolling: Option<[f64; 3]>,
     applied: bool,
 }
 
@@ -361,6 +363,7 @@ fn core_log(setup: &Setup, c: Set, steps: usize) -> Result<Log> {
                     fn_: p.fn_,
                     ft: v(p.ft),
                     spring: Some(v(p.spring)),
+                    rolling: Some(v(p.rolling_moment)),
                     applied: true,
                 },
             );
@@ -419,6 +422,7 @@ fn engine_log(setup: &Setup, trace: &Trace, c: &adapters::ContactLog) -> Log {
                     fn_,
                     ft: [ft.x, ft.y, ft.z],
                     spring: st.spring.filter(|_| sprung),
+                    rolling: st.rolling,
                     applied: st.applied,
                 },
             );
@@ -448,9 +452,10 @@ type CqGet = fn(&Cq) -> Option<[f64; 3]>;
 /// The contact quantities, in the order a step computes them (springs, then forces, then the
 /// motion's overlap): that orders quantities that part at the same step, the cause first. A
 /// force is there only where it is the one the step applied.
-fn contact_quantities() -> [(&'static str, CqGet); 4] {
+fn contact_quantities() -> [(&'static str, CqGet); 5] {
     [
         ("tangential spring", |c| c.spring),
+        ("rolling moment", |c| c.rolling),
         ("tangential force", |c| c.applied.then_some(c.ft)),
         ("normal force", |c| c.applied.then_some([c.fn_, 0.0, 0.0])),
         ("overlap", |c| Some([c.delta, 0.0, 0.0])),
@@ -540,13 +545,15 @@ fn contact_table(
         }
         let cells = |c: Option<Cq>| -> Vec<Option<f64>> {
             match c {
-                None => vec![Some(0.0); 8],
+                None => vec![Some(0.0); 11],
                 Some(c) => {
                     let mut v = vec![Some(c.delta), Some(c.fn_)];
                     v.extend(c.ft.iter().map(|x| Some(*x)));
-                    match c.spring {
-                        Some(sp) => v.extend(sp.iter().map(|x| Some(*x))),
-                        None => v.extend([None, None, None]),
+                    for slot in [c.spring, c.rolling] {
+                        match slot {
+                            Some(sp) => v.extend(sp.iter().map(|x| Some(*x))),
+                            None => v.extend([None, None, None]),
+                        }
                     }
                     v
                 }
@@ -561,6 +568,9 @@ fn contact_table(
             "spring x",
             "spring y",
             "spring z",
+            "rolling moment x",
+            "rolling moment y",
+            "rolling moment z",
         ];
         for (k, (x, y)) in cells(ca).into_iter().zip(cells(cb)).enumerate() {
             let (Some(x), Some(y)) = (x, y) else { continue };

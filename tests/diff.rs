@@ -125,6 +125,41 @@ fn core_under_yade_conventions_follows_yade_from_a_spinning_start() {
     );
 }
 
+/// The rolling moment as each engine stores it (LIGGGHTS' epsd2 history) is judged contact by
+/// contact: the core's default turns the rolling spring with the contact frame, LIGGGHTS keeps
+/// it unturned, so on the spinning pair the engine's own contact output parts first on the
+/// rolling moment (step 2, its z part: the normal has turned once), before any body does, and
+/// `rolling_history` explains it.
+#[test]
+fn core_against_liggghts_parts_on_the_stored_rolling_moment() {
+    if !common::have("liggghts", "diff rolling-pair crossdem liggghts") {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let (code, text) = diff(
+        &[
+            "rolling-pair",
+            "crossdem",
+            "liggghts",
+            "--rel",
+            "1e-9",
+            "--window",
+            "0,0.01",
+        ],
+        dir.path(),
+    );
+    assert_eq!(code, 1, "{text}");
+    assert!(
+        text.contains("`base–top` rolling moment parts first, at step 2"),
+        "{text}"
+    );
+    assert!(text.contains("rolling moment z"), "{text}");
+    assert!(
+        text.contains("suggest: rolling_history = \"keep\" reproduces liggghts to"),
+        "{text}"
+    );
+}
+
 /// The same law under the same conventions: the core and LIGGGHTS agree to 1e-9 over the
 /// whole damped drop (they agree to ~3e-13), and diff says so with exit 0.
 #[test]

@@ -247,6 +247,9 @@ pub struct ContactState {
     /// The tangential spring elongation, m, on the core's convention, where the engine writes
     /// it.
     pub spring: Option<[f64; 3]>,
+    /// The rolling resistance's moment on the second body, N·m, where the engine writes it
+    /// (YADE's `moment_bending`, LIGGGHTS' epsd2 history).
+    pub rolling: Option<[f64; 3]>,
     /// Whether the forces are the ones the step applied (YADE's interactions) or an evaluation
     /// of the contact after the step (LIGGGHTS' `pair/gran/local`, `wall/gran/local`).
     pub applied: bool,

@@ -163,6 +163,9 @@ pub struct ContactProbe {
     /// Tangential and rolling spring elongations (m, rad).
     pub spring: V3,
     pub rolling: V3,
+    /// The rolling spring's stored moment on b, k_r·s, N·m (zero without the slot): what YADE's
+    /// `moment_bending` and LIGGGHTS' epsd2 history hold.
+    pub rolling_moment: V3,
 }
 
 /// What the last force evaluation saw, for [`crate::guards::Monitor`]: each a comparison in a
@@ -1243,6 +1246,13 @@ impl World {
                 ft,
                 spring,
                 rolling,
+                // The moment the stored spring holds (on a it is −k_r·s, b receives the
+                // opposite): state, as the engines store it, so that a set-up evaluation that
+                // applies its increment without keeping it (LIGGGHTS') shows as kept nothing.
+                rolling_moment: match (c.params.rolling, c.history.rolling.as_deref()) {
+                    (Some(p), Some(r)) => r.s * p.kr,
+                    _ => V3::zeros(),
+                },
             }
         };
         let pairs = self.pairs.iter().zip(&self.pushes).map(|(c, p)| {

@@ -410,6 +410,10 @@ pub fn read_contacts(
                                 normal: v3(r, 3, sign),
                                 tangential: v3(r, 6, sign),
                                 spring: Some(v3(r, 9, sign)),
+                                // epsd2 keeps the rolling torque with the opposite sense:
+                                // measured on rolling-pair, the history is the moment on the
+                                // entry's second atom.
+                                rolling: plan.rolling.then(|| v3(r, 12, -sign)),
                                 applied: false,
                             },
                         )
@@ -433,6 +437,9 @@ pub fn read_contacts(
                                 // has a frictional mesh wall yet: diff ignores the spring of a
                                 // contact whose rule has no tangential slot.)
                                 spring: Some(v3(r, 9, 1.0)),
+                                // As a pair's, with the wall as the second party (reasoned:
+                                // no case has a mesh wall with rolling resistance).
+                                rolling: plan.rolling.then(|| v3(r, 12, -1.0)),
                                 applied: false,
                             },
                         )
@@ -459,6 +466,7 @@ pub fn read_contacts(
                                 normal,
                                 tangential,
                                 spring: None,
+                                rolling: None,
                                 // The wall fix's stored force is the one the step applied.
                                 applied: true,
                             },

@@ -524,12 +524,13 @@ pub fn conventions(scene: Conventions) -> Conventions {
 
 /// `crossdem diff`'s interaction recorder: every real interaction at every iteration, after
 /// the forces of t_n (a PyRunner just before the integrator, as the trace's recorder), written
-/// as `step,A,B,δ,Fn,Fs` lines with the bodies as `sN` (sphere N) or `pN` (plane N) and one
+/// as `step,A,B,δ,Fn,Fs` lines (`…,Fs,Mb` under CohFrictMat, with the bending moment) with the bodies as `sN` (sphere N) or `pN` (plane N) and one
 /// `step,end` line closing each iteration, so that a cut file is seen as cut. Only a diff-mode
 /// script has it ([`generate_for`]).
 const CONTACT_RECORDER: &str = r#"
 # ---- crossdem diff: every real interaction at every iteration, after the forces of t_n:
-# the bodies (sN sphere, pN plane), penetrationDepth, normalForce and shearForce (on id2) ----
+# the bodies (sN sphere, pN plane), penetrationDepth, normalForce and shearForce (on id2),
+# and CohFrictPhys' moment_bending (on id2) where the law has it ----
 sphere_of = dict((bid, k) for k, bid in enumerate(spheres))
 plane_of = dict((pid, k) for k, pid in enumerate(planes))
 contact_rows = []
@@ -545,6 +546,8 @@ def record_contacts():
         fn = i.phys.normalForce
         fs = i.phys.shearForce
         cells = [i.geom.penetrationDepth, fn[0], fn[1], fn[2], fs[0], fs[1], fs[2]]
+        if hasattr(i.phys, 'moment_bending'):
+            cells += list(i.phys.moment_bending)
         contact_rows.append(','.join([n] + ends + [text(x) for x in cells]))
     contact_rows.append(n + ',end')
 
@@ -628,6 +631,14 @@ struct Plan<'a> {
     box_half: f64,
 }
 
+/// A rolling spring exists in YADE only in CohFrictMat's law
+/// (docs/engines.md#4-rolling-resistance-iwashitaoda-spring-and-slider), so a scene with
+/// rolling resistance on any pair that can touch maps every material onto CohFrictMat, whose
+/// interactions then all carry `moment_bending`.
+fn maps_to_cohfrict(setup: &Setup) -> bool {
+    touching_pairs(setup).iter().any(|p| p.2.rolling.is_some())
+}
+
 fn plan(setup: &Setup) -> Result<Plan<'_>> {
     let names: Vec<String> = setup.materials.iter().map(|m| m.name.clone()).collect();
     let staged = !setup.stages.is_empty();
@@ -635,10 +646,7 @@ fn plan(setup: &Setup) -> Result<Plan<'_>> {
     if staged {
         check_staged(setup, &names, &pairs)?;
     }
-    // A rolling spring exists in YADE only in CohFrictMat's law
-    // (docs/engines.md#4-rolling-resistance-iwashitaoda-spring-and-slider), so a scene with
-    // rolling resistance anywhere maps every material onto CohFrictMat.
-    let rolling = pairs.iter().any(|p| p.2.rolling.is_some());
+    let rolling = maps_to_cohfrict(setup);
     let mut declared = check_pairs(setup, &names, &pairs, rolling)?;
     for p in &setup.planes {
         if axis_of(&p.normal).is_none() {
@@ -1518,6 +1526,8 @@ pub fn read_contacts(path: &Path, setup: &Setup, rows: usize) -> Result<ContactL
     let mut open = std::collections::BTreeMap::new();
     let mut next = 0u64;
     let bad = |n: usize, what: &str| format!("{}: line {}: {what}", path.display(), n + 1);
+    let rolling = maps_to_cohfrict(setup);
+    let fields = if rolling { 13 } else { 10 };
     enum End {
         Sphere(usize),
         Plane(usize),
@@ -1549,8 +1559,11 @@ pub fn read_contacts(path: &Path, setup: &Setup, rows: usize) -> Result<ContactL
             next += 1;
             continue;
         }
-        if v.len() != 10 {
-            return Err(bad(n, &format!("{} fields, not 10 (a cut line)", v.len())));
+        if v.len() != fields {
+            return Err(bad(
+                n,
+                &format!("{} fields, not {fields} (a cut line)", v.len()),
+            ));
         }
         let x = v[3..]
             .iter()
@@ -1591,6 +1604,8 @@ pub fn read_contacts(path: &Path, setup: &Setup, rows: usize) -> Result<ContactL
                 tangential: v3(4),
                 // ViscEl's and CohFrict's state is the shear force itself, judged as the force.
                 spring: None,
+                // CohesionMoment applies moment_bending to id2 and its opposite to id1.
+                rolling: rolling.then(|| v3(7)),
                 applied: true,
             },
         );

@@ -628,14 +628,46 @@ pub fn check_trace(setup: &Setup, trace: &Trace, engine: &str) -> Result<GuardRe
         report: GuardReport::default(),
     };
     let mut found: Vec<(usize, Violation)> = Vec::new();
+    sink.report.worst.energy_growth = trace_energy_growth(setup, trace, &mut found);
+    let tracked = TrackedPositions::of(setup, trace);
+    let mut worst_overlap: Option<f64> = None;
+    // Planes stay put in a scene without stages; a staged scene's walls move, and their
+    // positions are not in the trace.
+    if setup.stages.is_empty() {
+        trace_plane_overlaps(setup, trace, &tracked, &mut worst_overlap, &mut found);
+    }
+    trace_pair_overlaps(setup, trace, &tracked, &mut worst_overlap, &mut found);
+    sink.report.worst.overlap = worst_overlap;
+    found.sort_by_key(|f| f.0);
+    for (_, v) in found {
+        sink.fire(v)?;
+    }
+    Ok(sink.report)
+}
+
+/// The step a trace row was written at.
+fn step_of_row(setup: &Setup, trace: &Trace, row: usize) -> u64 {
+    (trace.time()[row] / setup.dt).round() as u64
+}
+
+/// Records `v` unless its guard has fired at an earlier row: each guard reports its first.
+fn push_first(found: &mut Vec<(usize, Violation)>, r: usize, v: Violation) {
+    if !found.iter().any(|f| f.1.guard == v.guard) {
+        found.push((r, v));
+    }
+}
+
+/// Energy: the total where the trace has one; else the mechanical part (kinetic, potential
+/// and elastic), which dissipation only lowers, when every elastic term is there and no wall
+/// moves (no wall work to account for). Returns the worst growth seen.
+fn trace_energy_growth(
+    setup: &Setup,
+    trace: &Trace,
+    found: &mut Vec<(usize, Violation)>,
+) -> Option<f64> {
     let rows = trace.len();
     let t = trace.time();
-    let step_of = |row: usize| (t[row] / setup.dt).round() as u64;
     let th = setup.guards;
-
-    // Energy: the total where the trace has one; else the mechanical part (kinetic + potential
-    // + elastic), which dissipation only lowers, when every elastic term is there and no wall
-    // moves (no wall work to account for).
     let col = |n: &str| trace.get(n);
     let live_cols: Vec<&[f64]> = ["e_kin_trans", "e_kin_rot", "e_el_normal"]
         .iter()
@@ -647,163 +679,189 @@ pub fn check_trace(setup: &Setup, trace: &Trace, engine: &str) -> Result<GuardRe
         && (col("e_el_tangential").is_some()
             || !setup.rules.iter().any(|r| r.tangential.is_some()))
         && (col("e_el_rolling").is_some() || !setup.rules.iter().any(|r| r.rolling.is_some()));
-    let total: Option<Vec<f64>> = match col("e_total") {
-        Some(e) if elastic_complete => Some(e.to_vec()),
+    let total: Vec<f64> = match col("e_total") {
+        Some(e) if elastic_complete => e.to_vec(),
         None if elastic_complete && setup.stages.is_empty() && col("e_pot").is_some() => {
             let pot = col("e_pot").expect("checked");
-            Some(
-                (0..rows)
-                    .map(|r| pot[r] + live_cols.iter().map(|c| c[r]).sum::<f64>())
-                    .collect(),
-            )
+            (0..rows)
+                .map(|r| pot[r] + live_cols.iter().map(|c| c[r]).sum::<f64>())
+                .collect()
         }
-        _ => None,
+        _ => return None,
     };
-    if let Some(total) = total {
-        let mut scale: f64 = 0.0;
-        let mut worst: Option<f64> = None;
-        for r in 0..rows {
-            let live: f64 = live_cols.iter().map(|c| c[r]).sum();
-            scale = scale.max(live);
-            let g = total[r] - total[0];
-            if scale <= 0.0 {
-                continue;
-            }
-            let floor = ROUND_OFF * (total[r].abs() + live.abs());
-            let v = if g > floor { g / scale } else { 0.0 };
-            max_opt(&mut worst, v);
-            if v > th.max_energy_growth && !found.iter().any(|f| f.1.guard == Guard::EnergyGrowth) {
-                found.push((
-                    r,
-                    Violation {
-                        guard: Guard::EnergyGrowth,
-                        step: step_of(r),
-                        t: t[r],
-                        bodies: vec![],
-                        detail: format!(
-                            "E_total − E_total(0) = {} J is {} × the largest kinetic + elastic \
-                             energy so far ({} J) in its trace; allowed checks.max_energy_growth \
-                             = {}",
-                            short(g),
-                            short(v),
-                            short(scale),
-                            short(th.max_energy_growth)
-                        ),
-                        suggested_dt: Some(growth_dt(setup, setup.dt)),
-                    },
-                ));
-            }
+    let mut scale: f64 = 0.0;
+    let mut worst: Option<f64> = None;
+    for r in 0..rows {
+        let live: f64 = live_cols.iter().map(|c| c[r]).sum();
+        scale = scale.max(live);
+        let g = total[r] - total[0];
+        if scale <= 0.0 {
+            continue;
         }
-        sink.report.worst.energy_growth = worst;
+        let floor = ROUND_OFF * (total[r].abs() + live.abs());
+        let v = if g > floor { g / scale } else { 0.0 };
+        max_opt(&mut worst, v);
+        if v > th.max_energy_growth && !found.iter().any(|f| f.1.guard == Guard::EnergyGrowth) {
+            found.push((
+                r,
+                Violation {
+                    guard: Guard::EnergyGrowth,
+                    step: step_of_row(setup, trace, r),
+                    t: t[r],
+                    bodies: vec![],
+                    detail: format!(
+                        "E_total − E_total(0) = {} J is {} × the largest kinetic + elastic \
+                         energy so far ({} J) in its trace; allowed checks.max_energy_growth \
+                         = {}",
+                        short(g),
+                        short(v),
+                        short(scale),
+                        short(th.max_energy_growth)
+                    ),
+                    suggested_dt: Some(growth_dt(setup, setup.dt)),
+                },
+            ));
+        }
+    }
+    worst
+}
+
+/// Positions of the tracked spheres, row by row, as far as the trace has them: a drop
+/// tracks z alone, which is all a horizontal plane needs (an axis the trace lacks counts
+/// only where a check does not depend on it).
+struct TrackedPositions<'a> {
+    /// (sphere index, its x, y, z columns where the trace has them).
+    bodies: Vec<(usize, [Option<&'a [f64]>; 3])>,
+}
+
+impl<'a> TrackedPositions<'a> {
+    fn of(setup: &Setup, trace: &'a Trace) -> Self {
+        let bodies = setup
+            .track
+            .iter()
+            .map(|tr| {
+                let c = |f: &str| trace.get(&format!("{}.{f}", tr.name));
+                (tr.body, [c("x"), c("y"), c("z")])
+            })
+            .filter(|(_, p)| p.iter().any(Option::is_some))
+            .collect();
+        TrackedPositions { bodies }
     }
 
-    // Positions of the tracked spheres, row by row, as far as the trace has them: a drop
-    // tracks z alone, which is all a horizontal plane needs (an axis the trace lacks counts
-    // only where a check does not depend on it).
-    let tracked: Vec<(usize, [Option<&[f64]>; 3])> = setup
-        .track
-        .iter()
-        .map(|tr| {
-            let c = |f: &str| col(&format!("{}.{f}", tr.name));
-            (tr.body, [c("x"), c("y"), c("z")])
-        })
-        .filter(|(_, p)| p.iter().any(Option::is_some))
-        .collect();
-    let complete = |k: usize| tracked[k].1.iter().all(Option::is_some);
-    // The axes missing from the trace are taken as 0: used only where they do not matter.
-    let at = |k: usize, r: usize| {
-        let p = tracked[k].1;
+    fn complete(&self, k: usize) -> bool {
+        self.bodies[k].1.iter().all(Option::is_some)
+    }
+
+    /// The axes missing from the trace are taken as 0: used only where they do not matter.
+    fn at(&self, k: usize, r: usize) -> nalgebra::Vector3<f64> {
+        let p = self.bodies[k].1;
         let v = |a: usize| p[a].map_or(0.0, |c| c[r]);
         nalgebra::Vector3::new(v(0), v(1), v(2))
-    };
+    }
+}
+
+/// Each tracked sphere against each plane: tunnelling (centre behind it) and overlap.
+fn trace_plane_overlaps(
+    setup: &Setup,
+    trace: &Trace,
+    tracked: &TrackedPositions,
+    worst_overlap: &mut Option<f64>,
+    found: &mut Vec<(usize, Violation)>,
+) {
+    let t = trace.time();
+    let th = setup.guards;
     let radius = |i: usize| setup.spheres[i].radius;
-    let mut worst_overlap: Option<f64> = None;
-    let push = |found: &mut Vec<(usize, Violation)>, r: usize, v: Violation| {
-        if !found.iter().any(|f| f.1.guard == v.guard) {
-            found.push((r, v));
-        }
-    };
-    // Planes stay put in a scene without stages; a staged scene's walls move, and their
-    // positions are not in the trace.
-    if setup.stages.is_empty() {
-        for (k, (b, axes)) in tracked.iter().enumerate() {
-            for (p, pl) in setup.planes.iter().enumerate() {
-                if (0..3).any(|a| axes[a].is_none() && pl.normal[a] != 0.0) {
-                    continue;
+    for (k, (b, axes)) in tracked.bodies.iter().enumerate() {
+        for (p, pl) in setup.planes.iter().enumerate() {
+            if (0..3).any(|a| axes[a].is_none() && pl.normal[a] != 0.0) {
+                continue;
+            }
+            for (r, &tr) in t.iter().enumerate() {
+                // An axis the trace lacks has a zero normal component here.
+                let d = (tracked.at(k, r) - pl.point).dot(&pl.normal);
+                let delta = radius(*b) - d;
+                let ratio = delta / radius(*b);
+                if delta > 0.0 {
+                    max_opt(worst_overlap, ratio);
                 }
-                for (r, &tr) in t.iter().enumerate() {
-                    // An axis the trace lacks has a zero normal component here.
-                    let d = (at(k, r) - pl.point).dot(&pl.normal);
-                    let delta = radius(*b) - d;
-                    let ratio = delta / radius(*b);
-                    if delta > 0.0 {
-                        max_opt(&mut worst_overlap, ratio);
-                    }
-                    if d < 0.0 {
-                        push(
-                            &mut found,
-                            r,
-                            Violation {
-                                guard: Guard::Tunnelling,
-                                step: step_of(r),
-                                t: tr,
-                                bodies: vec![Body::Sphere(*b), Body::Plane(p)],
-                                detail: format!(
-                                    "in its trace the sphere's centre is {} m behind the plane",
-                                    short(-d)
-                                ),
-                                suggested_dt: None,
-                            },
-                        );
-                    } else if ratio > th.max_overlap {
-                        push(
-                            &mut found,
-                            r,
-                            overlap_violation(
-                                step_of(r),
-                                tr,
-                                *b,
-                                Body::Plane(p),
-                                delta,
-                                ratio,
-                                radius(*b),
-                                th.max_overlap,
+                if d < 0.0 {
+                    push_first(
+                        found,
+                        r,
+                        Violation {
+                            guard: Guard::Tunnelling,
+                            step: step_of_row(setup, trace, r),
+                            t: tr,
+                            bodies: vec![Body::Sphere(*b), Body::Plane(p)],
+                            detail: format!(
+                                "in its trace the sphere's centre is {} m behind the plane",
+                                short(-d)
                             ),
-                        );
-                    }
+                            suggested_dt: None,
+                        },
+                    );
+                } else if ratio > th.max_overlap {
+                    push_first(
+                        found,
+                        r,
+                        overlap_violation(
+                            step_of_row(setup, trace, r),
+                            tr,
+                            *b,
+                            Body::Plane(p),
+                            delta,
+                            ratio,
+                            radius(*b),
+                            th.max_overlap,
+                        ),
+                    );
                 }
             }
         }
     }
-    // Tracked pairs, and each tracked sphere against the fixed ones (which stay where they are).
-    let mut others: Vec<(usize, Option<usize>)> = (0..tracked.len())
-        .map(|k| (tracked[k].0, Some(k)))
+}
+
+/// Tracked pairs, and each tracked sphere against the fixed ones (which stay where they are):
+/// centres passing through each other, and overlap.
+fn trace_pair_overlaps(
+    setup: &Setup,
+    trace: &Trace,
+    tracked: &TrackedPositions,
+    worst_overlap: &mut Option<f64>,
+    found: &mut Vec<(usize, Violation)>,
+) {
+    let rows = trace.len();
+    let t = trace.time();
+    let th = setup.guards;
+    let radius = |i: usize| setup.spheres[i].radius;
+    let mut others: Vec<(usize, Option<usize>)> = (0..tracked.bodies.len())
+        .map(|k| (tracked.bodies[k].0, Some(k)))
         .collect();
     others.extend(
         setup
             .spheres
             .iter()
             .enumerate()
-            .filter(|(i, s)| s.fixed && !tracked.iter().any(|t| t.0 == *i))
+            .filter(|(i, s)| s.fixed && !tracked.bodies.iter().any(|t| t.0 == *i))
             .map(|(i, _)| (i, None)),
     );
-    for (k, (a, _)) in tracked.iter().enumerate() {
+    for (k, (a, _)) in tracked.bodies.iter().enumerate() {
         for &(b, kb) in &others {
-            if kb.is_some_and(|kb| kb <= k || !complete(kb)) || !complete(k) {
+            if kb.is_some_and(|kb| kb <= k || !tracked.complete(kb)) || !tracked.complete(k) {
                 continue;
             }
             let pos_b = |r: usize| match kb {
-                Some(kb) => at(kb, r),
+                Some(kb) => tracked.at(kb, r),
                 None => setup.spheres[b].position,
             };
             let (ra, rb) = (radius(*a), radius(b));
             let rmin = ra.min(rb);
             let mut prev: Option<nalgebra::Vector3<f64>> = None;
             for r in 0..rows {
-                let d = pos_b(r) - at(k, r);
+                let d = pos_b(r) - tracked.at(k, r);
                 let delta = ra + rb - d.norm();
                 if delta > 0.0 {
-                    max_opt(&mut worst_overlap, delta / rmin);
+                    max_opt(worst_overlap, delta / rmin);
                 }
                 // Centres that passed each other between two rows: the relative position turned
                 // more than 90° and the straight path between the two rows runs inside the
@@ -817,12 +875,12 @@ pub fn check_trace(setup: &Setup, trace: &Trace, engine: &str) -> Result<GuardRe
                     };
                     let closest = (p + seg * s).norm();
                     if p.dot(&d) < 0.0 && closest < rmin {
-                        push(
-                            &mut found,
+                        push_first(
+                            found,
                             r,
                             Violation {
                                 guard: Guard::Tunnelling,
-                                step: step_of(r),
+                                step: step_of_row(setup, trace, r),
                                 t: t[r],
                                 bodies: vec![Body::Sphere(*a), Body::Sphere(b)],
                                 detail: format!(
@@ -839,11 +897,11 @@ pub fn check_trace(setup: &Setup, trace: &Trace, engine: &str) -> Result<GuardRe
                     }
                 }
                 if delta / rmin > th.max_overlap {
-                    push(
-                        &mut found,
+                    push_first(
+                        found,
                         r,
                         overlap_violation(
-                            step_of(r),
+                            step_of_row(setup, trace, r),
                             t[r],
                             *a,
                             Body::Sphere(b),
@@ -858,12 +916,6 @@ pub fn check_trace(setup: &Setup, trace: &Trace, engine: &str) -> Result<GuardRe
             }
         }
     }
-    sink.report.worst.overlap = worst_overlap;
-    found.sort_by_key(|f| f.0);
-    for (_, v) in found {
-        sink.fire(v)?;
-    }
-    Ok(sink.report)
 }
 
 #[allow(clippy::too_many_arguments)]

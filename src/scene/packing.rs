@@ -239,9 +239,88 @@ fn read_liggghts(text: &str, types: &[String]) -> Result<Vec<PackedSphere>, Fail
         .enumerate()
         .map(|(i, l)| (i + 1, l.split('#').next().unwrap_or("").trim()))
         .collect();
+    let (atoms, mut i) = liggghts_header(&lines, types)?;
+    let mut by_id: std::collections::BTreeMap<u64, PackedSphere> = Default::default();
+    let mut velocities_seen = 0usize;
+    while i < lines.len() {
+        let (n, keyword) = lines[i];
+        i += 1;
+        if keyword.is_empty() {
+            continue;
+        }
+        let atoms_section = match keyword {
+            "Atoms" => true,
+            "Velocities" => false,
+            other => {
+                return Err((
+                    format!("line {n}"),
+                    format!(
+                        "section {:?}: only Atoms and Velocities (atom_style granular) are read",
+                        shorten(other)
+                    ),
+                ))
+            }
+        };
+        // The section's rows: `atoms` non-blank lines after the blank one.
+        let mut rows = 0;
+        while rows < atoms {
+            let Some(&(n, l)) = lines.get(i) else {
+                return Err((
+                    format!("line {}", lines.len()),
+                    format!("the {keyword} section ends after {rows} of {atoms} rows"),
+                ));
+            };
+            i += 1;
+            if l.is_empty() {
+                continue;
+            }
+            rows += 1;
+            let w: Vec<&str> = l.split_whitespace().collect();
+            let id: u64 = w[0].parse().map_err(|_| {
+                (
+                    format!("line {n}, atom-ID"),
+                    format!("must be a whole number, got {:?}", shorten(w[0])),
+                )
+            })?;
+            if atoms_section {
+                let s = liggghts_atom(n, &w, types)?;
+                if by_id.insert(id, s).is_some() {
+                    return Err((
+                        format!("line {n}, atom-ID"),
+                        format!("atom {id} appears twice"),
+                    ));
+                }
+            } else {
+                liggghts_velocity(n, &w, id, &mut by_id)?;
+                velocities_seen += 1;
+            }
+        }
+    }
+    if by_id.len() != atoms {
+        return Err((
+            "Atoms".into(),
+            format!(
+                "the header says {atoms} atoms, the file lists {}",
+                by_id.len()
+            ),
+        ));
+    }
+    if velocities_seen != 0 && velocities_seen != atoms {
+        return Err((
+            "Velocities".into(),
+            format!("{velocities_seen} velocity rows for {atoms} atoms"),
+        ));
+    }
+    // In atom-ID order: the order a user who wrote the file numbered them in, whatever order
+    // the ranks wrote them in.
+    Ok(by_id.into_values().collect())
+}
+
+/// The header, up to the first section keyword: the atom count, and the index of the line
+/// after the header.
+fn liggghts_header(lines: &[(usize, &str)], types: &[String]) -> Result<(usize, usize), Failure> {
     let mut atoms: Option<usize> = None;
     let mut i = 1; // the first line is the title
-                   // Header: up to the first section keyword.
     while i < lines.len() {
         let (n, l) = lines[i];
         if l.is_empty() {
@@ -297,146 +376,88 @@ fn read_liggghts(text: &str, types: &[String]) -> Result<Vec<PackedSphere>, Fail
         i += 1;
     }
     let atoms = atoms.ok_or_else(|| ("header".to_string(), "no `N atoms` line".to_string()))?;
-    let mut by_id: std::collections::BTreeMap<u64, PackedSphere> = Default::default();
-    let mut velocities_seen = 0usize;
-    while i < lines.len() {
-        let (n, keyword) = lines[i];
-        i += 1;
-        if keyword.is_empty() {
-            continue;
-        }
-        let section = match keyword {
-            "Atoms" => 0,
-            "Velocities" => 1,
-            other => {
-                return Err((
-                    format!("line {n}"),
-                    format!(
-                        "section {:?}: only Atoms and Velocities (atom_style granular) are read",
-                        shorten(other)
-                    ),
-                ))
-            }
-        };
-        // The section's rows: `atoms` non-blank lines after the blank one.
-        let mut rows = 0;
-        while rows < atoms {
-            let Some(&(n, l)) = lines.get(i) else {
-                return Err((
-                    format!("line {}", lines.len()),
-                    format!("the {keyword} section ends after {rows} of {atoms} rows"),
-                ));
-            };
-            i += 1;
-            if l.is_empty() {
-                continue;
-            }
-            rows += 1;
-            let w: Vec<&str> = l.split_whitespace().collect();
-            let id: u64 = w[0].parse().map_err(|_| {
-                (
-                    format!("line {n}, atom-ID"),
-                    format!("must be a whole number, got {:?}", shorten(w[0])),
-                )
-            })?;
-            if section == 0 {
-                if w.len() != 7 && w.len() != 10 {
-                    return Err((
-                        format!("line {n}"),
-                        format!(
-                            "an atom_style granular row is `id type diameter density x y z \
-                             [ix iy iz]`, got {} fields",
-                            w.len()
-                        ),
-                    ));
-                }
-                let ty: usize = w[1].parse().map_err(|_| {
-                    (
-                        format!("line {n}, atom-type"),
-                        format!("must be a whole number, got {:?}", shorten(w[1])),
-                    )
-                })?;
-                let material = types
-                    .get(ty.wrapping_sub(1))
-                    .ok_or_else(|| {
-                        (
-                            format!("line {n}, atom-type"),
-                            format!("must be 1 to {}, got {ty}", types.len()),
-                        )
-                    })?
-                    .clone();
-                if w.len() == 10 && w[7..].iter().any(|f| *f != "0") {
-                    return Err((
-                        format!("line {n}, image flags"),
-                        "must be 0 0 0: periodic images are not read (the scenes have walls)"
-                            .into(),
-                    ));
-                }
-                let d = number(w[2], n, "diameter")?;
-                let rho = number(w[3], n, "density")?;
-                let s = PackedSphere {
-                    name: None,
-                    material,
-                    radius: 0.5 * d,
-                    mass: None,
-                    density: Some(rho),
-                    position: Vector3::new(
-                        number(w[4], n, "x")?,
-                        number(w[5], n, "y")?,
-                        number(w[6], n, "z")?,
-                    ),
-                    velocity: Vector3::zeros(),
-                    spin: Vector3::zeros(),
-                    fixed: false,
-                    line: n,
-                };
-                if by_id.insert(id, s).is_some() {
-                    return Err((
-                        format!("line {n}, atom-ID"),
-                        format!("atom {id} appears twice"),
-                    ));
-                }
-            } else {
-                if w.len() != 7 {
-                    return Err((
-                        format!("line {n}"),
-                        format!(
-                            "an atom_style granular velocity row is `id vx vy vz ωx ωy ωz`, got {} fields",
-                            w.len()
-                        ),
-                    ));
-                }
-                let s = by_id.get_mut(&id).ok_or_else(|| {
-                    (
-                        format!("line {n}, atom-ID"),
-                        format!("atom {id} has a velocity but no Atoms row before it"),
-                    )
-                })?;
-                let f = |k: usize, c: &str| number(w[k], n, c);
-                s.velocity = Vector3::new(f(1, "vx")?, f(2, "vy")?, f(3, "vz")?);
-                s.spin = Vector3::new(f(4, "omegax")?, f(5, "omegay")?, f(6, "omegaz")?);
-                velocities_seen += 1;
-            }
-        }
-    }
-    if by_id.len() != atoms {
+    Ok((atoms, i))
+}
+
+/// One `Atoms` row (line `n`, its fields `w`).
+fn liggghts_atom(n: usize, w: &[&str], types: &[String]) -> Result<PackedSphere, Failure> {
+    if w.len() != 7 && w.len() != 10 {
         return Err((
-            "Atoms".into(),
+            format!("line {n}"),
             format!(
-                "the header says {atoms} atoms, the file lists {}",
-                by_id.len()
+                "an atom_style granular row is `id type diameter density x y z \
+                 [ix iy iz]`, got {} fields",
+                w.len()
             ),
         ));
     }
-    if velocities_seen != 0 && velocities_seen != atoms {
+    let ty: usize = w[1].parse().map_err(|_| {
+        (
+            format!("line {n}, atom-type"),
+            format!("must be a whole number, got {:?}", shorten(w[1])),
+        )
+    })?;
+    let material = types
+        .get(ty.wrapping_sub(1))
+        .ok_or_else(|| {
+            (
+                format!("line {n}, atom-type"),
+                format!("must be 1 to {}, got {ty}", types.len()),
+            )
+        })?
+        .clone();
+    if w.len() == 10 && w[7..].iter().any(|f| *f != "0") {
         return Err((
-            "Velocities".into(),
-            format!("{velocities_seen} velocity rows for {atoms} atoms"),
+            format!("line {n}, image flags"),
+            "must be 0 0 0: periodic images are not read (the scenes have walls)".into(),
         ));
     }
-    // In atom-ID order: the order a user who wrote the file numbered them in, whatever order
-    // the ranks wrote them in.
-    Ok(by_id.into_values().collect())
+    let d = number(w[2], n, "diameter")?;
+    let rho = number(w[3], n, "density")?;
+    Ok(PackedSphere {
+        name: None,
+        material,
+        radius: 0.5 * d,
+        mass: None,
+        density: Some(rho),
+        position: Vector3::new(
+            number(w[4], n, "x")?,
+            number(w[5], n, "y")?,
+            number(w[6], n, "z")?,
+        ),
+        velocity: Vector3::zeros(),
+        spin: Vector3::zeros(),
+        fixed: false,
+        line: n,
+    })
+}
+
+/// One `Velocities` row, into the atom `id` an `Atoms` row made.
+fn liggghts_velocity(
+    n: usize,
+    w: &[&str],
+    id: u64,
+    by_id: &mut std::collections::BTreeMap<u64, PackedSphere>,
+) -> Result<(), Failure> {
+    if w.len() != 7 {
+        return Err((
+            format!("line {n}"),
+            format!(
+                "an atom_style granular velocity row is `id vx vy vz ωx ωy ωz`, got {} fields",
+                w.len()
+            ),
+        ));
+    }
+    let s = by_id.get_mut(&id).ok_or_else(|| {
+        (
+            format!("line {n}, atom-ID"),
+            format!("atom {id} has a velocity but no Atoms row before it"),
+        )
+    })?;
+    let f = |k: usize, c: &str| number(w[k], n, c);
+    s.velocity = Vector3::new(f(1, "vx")?, f(2, "vy")?, f(3, "vz")?);
+    s.spin = Vector3::new(f(4, "omegax")?, f(5, "omegay")?, f(6, "omegaz")?);
+    Ok(())
 }
 
 /// YADE's text format: `x y z r` per line, `#` lines are comments (`#format x_y_z_r`).

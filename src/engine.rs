@@ -5,10 +5,14 @@
 use std::fmt;
 use std::str::FromStr;
 
-/// An engine outside this crate, run through its generated input.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+/// An engine outside this crate, run through its generated input. A command-line value too:
+/// the flags that only an external engine can satisfy (`--as`, `generate --engine`,
+/// `refresh-references --engines`) take this type, so their help lists these two alone.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, clap::ValueEnum)]
 pub enum External {
+    /// YADE, through the generated Python script.
     Yade,
+    /// LIGGGHTS, through the generated input deck.
     Liggghts,
 }
 
@@ -122,6 +126,15 @@ impl Engine {
             Engine::Analytic => "analytic",
             Engine::Yade => "yade",
             Engine::Liggghts => "liggghts",
+        }
+    }
+}
+
+impl From<External> for Engine {
+    fn from(e: External) -> Engine {
+        match e {
+            External::Yade => Engine::Yade,
+            External::Liggghts => Engine::Liggghts,
         }
     }
 }

@@ -2,6 +2,7 @@
 //! (0 success, 1 a check out of tolerance, 2 an error).
 
 use clap::{Parser, Subcommand};
+use crossdem::engine::External;
 use crossdem::run::{Engine, RunOptions};
 use crossdem::{cases, run, verify, Error};
 use std::io::Write as _;
@@ -216,7 +217,7 @@ struct RunArgs {
     /// Run the core under the conventions of this engine (tangential and rolling history,
     /// wall arm, step-0 history, wall rolling spin); the output is named crossdem@ENGINE.
     #[arg(long = "as", value_enum, value_name = "ENGINE")]
-    as_engine: Option<Engine>,
+    as_engine: Option<External>,
     /// Write the core's final state (positions, radii, masses, velocities, spins) to FILE as
     /// a packing a scene can start from (`[packing] file = "FILE"`); every number round-trips.
     #[arg(long, value_name = "FILE")]
@@ -235,7 +236,7 @@ struct RunArgs {
 struct GenerateArgs {
     case: String,
     #[arg(long, value_enum)]
-    engine: Engine,
+    engine: External,
     /// Directory to write every generated file into; without it the main file is printed.
     #[arg(long)]
     out: Option<PathBuf>,
@@ -263,8 +264,8 @@ struct CompareArgs {
 struct RefreshReferencesArgs {
     /// Cases (default: all canonical ones).
     cases: Vec<String>,
-    #[arg(long, value_enum, default_values_t = [Engine::Yade, Engine::Liggghts])]
-    engines: Vec<Engine>,
+    #[arg(long, value_enum, value_delimiter = ',', default_values_t = [External::Yade, External::Liggghts])]
+    engines: Vec<External>,
     #[arg(long, default_value = "reference")]
     dir: PathBuf,
 }
@@ -590,7 +591,7 @@ fn cmd_run(args: RunArgs) -> Result<ExitCode, Error> {
                 engine.name()
             )));
         }
-        let (s, name) = run::as_engine(&setup, e)
+        let (s, name) = run::as_engine(&setup, e.into())
             .ok_or_else(|| Error::Usage("--as: give yade or liggghts".into()))?;
         setup = s;
         mimic = Some(name);
@@ -664,7 +665,7 @@ fn cmd_run(args: RunArgs) -> Result<ExitCode, Error> {
 fn cmd_generate(args: GenerateArgs) -> Result<ExitCode, Error> {
     let GenerateArgs { case, engine, out } = args;
     let setup = cases::load(&case)?;
-    let generated = crossdem::adapters::generate(&setup, engine)?;
+    let generated = crossdem::adapters::generate(&setup, engine.into())?;
     match out {
         Some(dir) => {
             generated.write_to(&dir)?;
@@ -1006,7 +1007,7 @@ fn cmd_refresh_references(args: RefreshReferencesArgs) -> Result<ExitCode, Error
     for name in &names {
         let setup = cases::load(name)?;
         for &engine in &engines {
-            match crossdem::reference::refresh(&setup, engine, &dir) {
+            match crossdem::reference::refresh(&setup, engine.into(), &dir) {
                 Ok(p) => outln!("{name} {}: wrote {}", engine.name(), p.display()),
                 // A case the engine cannot express has no reference to store.
                 Err(e @ Error::Unsupported { .. }) => {

@@ -357,3 +357,27 @@ fn compare_reports_per_column_and_exits_1_over_tolerance() {
     let o = crossdem(&["compare", c, "/nonexistent.csv"]);
     assert_eq!(o.status.code(), Some(2));
 }
+
+#[test]
+fn an_external_only_flag_refuses_the_core_and_lists_what_it_accepts() {
+    // `--as`, `generate --engine` and `refresh-references --engines` need an engine outside
+    // the crate: `crossdem` and `analytic` are refused at parsing, with the accepted values.
+    for args in [
+        &["generate", "stack9", "--engine", "crossdem"][..],
+        &["run", "stack9", "--as", "analytic"][..],
+        &["refresh-references", "stack9", "--engines", "yade,crossdem"][..],
+    ] {
+        let o = crossdem(args);
+        let t = text(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {t}");
+        assert!(
+            t.contains("possible values: yade, liggghts"),
+            "{args:?} must list the accepted values: {t}"
+        );
+    }
+    let help = text(&crossdem(&["generate", "--help"]));
+    assert!(
+        !help.contains("crossdem:") && !help.contains("analytic"),
+        "{help}"
+    );
+}

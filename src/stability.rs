@@ -49,6 +49,14 @@ pub const LANCZOS_TOLERANCE: f64 = 1e-4;
 /// rigorous element bound, and `check` says it did not converge.
 pub const LANCZOS_MAX_ITERATIONS: usize = 300;
 
+/// What one estimate may spend, in vector entries touched: each Lanczos iteration costs two
+/// products (the second pass regenerates the basis) of about one contact pass plus a few
+/// passes over the 6·N unknowns. 2e7 keeps `check` well under a second on any scene the
+/// resource bounds admit (a 450,000-sphere lattice took 35 s at 300 iterations); a scene that
+/// gets fewer iterations than it needs takes the rigorous element bound instead, which can only
+/// lower its stable step.
+pub const LANCZOS_WORK: usize = 20_000_000;
+
 /// The assembled λ is raised by this fraction before it limits dt (ω by half of it), for the
 /// error of an extremal eigenvalue found from one start vector. The stopping rule puts θ within
 /// 1e-4·θ of an eigenvalue; over 200 seeded random packings of 8–80 spheres (unit test
@@ -708,9 +716,16 @@ fn assemble(input: &Input, (links, owner): &(Vec<Link>, Vec<usize>)) -> Option<A
         .collect();
     let n = 6 * owner.len();
     let op = |y: &[f64], out: &mut [f64]| apply(links, &scale, y, out, false);
-    let l = lanczos(n, op, LANCZOS_TOLERANCE, LANCZOS_MAX_ITERATIONS);
+    let budget = (LANCZOS_WORK / (4 * (links.len() + n))).clamp(2, LANCZOS_MAX_ITERATIONS);
+    let l = lanczos(n, op, LANCZOS_TOLERANCE, budget);
     let upper = element_bound(links, owner, s);
-    let lambda = ((l.theta + l.residual) * (1.0 + ASSEMBLED_MARGIN)).min(upper);
+    let lambda = if !l.converged && budget < LANCZOS_MAX_ITERATIONS {
+        // Cut short by the work budget, far from convergence: θ + residual of a few
+        // iterations says little, the element bound is rigorous.
+        upper
+    } else {
+        ((l.theta + l.residual) * (1.0 + ASSEMBLED_MARGIN)).min(upper)
+    };
     let mut cy = vec![0.0; n];
     apply(links, &scale, &l.vector, &mut cy, true);
     let yy: f64 = l.vector.iter().map(|v| v * v).sum();

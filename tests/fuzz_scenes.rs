@@ -29,8 +29,14 @@ const MAX_STEPS: u64 = 20;
 const MAX_SPHERE_STEPS: f64 = 2e6;
 /// A message longer than this is not "one short line".
 const MAX_MESSAGE: usize = 600;
-/// Validation slower than this is reported: a mutant must not make `check` hang.
+/// Validation slower than this, plus [`SLOW_PER_SPHERE`] for each sphere it admits, is
+/// reported: a mutant must not make `check` hang. Validation builds every sphere and every
+/// contact at t = 0 (the stable-step estimate assembles them), linear work: a mutated lattice
+/// of 450,000 spheres validates in 0.66 s idle and 1.28 s in CI's loaded run, where the bound
+/// is 2.8 s; the same mutant took 35 s while the stable-step estimate's work was unbounded,
+/// which this still catches.
 const SLOW: Duration = Duration::from_secs(1);
+const SLOW_PER_SPHERE: Duration = Duration::from_micros(4);
 
 /// The scene format's top-level keys: every field path starts with one.
 const TOP_LEVEL_KEYS: &[&str] = &[
@@ -399,13 +405,18 @@ fn mutated_scenes_are_refused_clearly_or_run_without_panic() {
         if took > slowest.0 {
             slowest = (took, i);
         }
-        if took > SLOW {
+        let spheres = match &parsed {
+            Ok(Ok(setup)) => setup.spheres.len() as u32,
+            _ => 0,
+        };
+        let slow = SLOW + SLOW_PER_SPHERE * spheres;
+        if took > slow {
             // Timed again before it counts: a loaded machine can stall one run.
             let t1 = Instant::now();
             let _ = catch_unwind(AssertUnwindSafe(|| {
                 scene::parse(&text, Path::new("fuzz.toml"))
             }));
-            if t1.elapsed() > SLOW {
+            if t1.elapsed() > slow {
                 fail(format!("validation took {took:?}, then {:?}", t1.elapsed()));
             }
         }

@@ -742,8 +742,8 @@ fn max_rel(a: &Trace, b: &Trace, upto: usize) -> f64 {
 /// `switch(a, b)`: set `a` with one option taken from set `b`.
 type Switch = fn(&Set, &Set) -> Set;
 
-/// Each option: its name, and how to switch it alone. The five conventions, then the clamp.
-fn options() -> [(&'static str, Switch); 6] {
+/// Each option: its name, and how to switch it alone. The conventions, then the clamp.
+fn options() -> [(&'static str, Switch); 8] {
     fn conv(a: &Set, c: Conventions) -> Set {
         Set {
             conventions: c,
@@ -792,6 +792,24 @@ fn options() -> [(&'static str, Switch); 6] {
                 a,
                 Conventions {
                     wall_rolling_spin: b.conventions.wall_rolling_spin,
+                    ..a.conventions
+                },
+            )
+        }),
+        ("mindlin_spring", |a, b| {
+            conv(
+                a,
+                Conventions {
+                    mindlin_spring: b.conventions.mindlin_spring,
+                    ..a.conventions
+                },
+            )
+        }),
+        ("touch_at_zero", |a, b| {
+            conv(
+                a,
+                Conventions {
+                    touch_at_zero: b.conventions.touch_at_zero,
                     ..a.conventions
                 },
             )

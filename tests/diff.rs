@@ -411,3 +411,66 @@ fn refusals_name_what_is_allowed() {
     assert_eq!(code, 2, "{text}");
     assert!(text.contains("--window"), "{text}");
 }
+
+fn touch_scene() -> String {
+    concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/scenes/touch-at-zero.toml"
+    )
+    .to_string()
+}
+
+/// The contact-detection rule at δ = 0, one contact and one step: LIGGGHTS' wall counts the
+/// exactly touching ball, its pair style not the exactly touching pair. The core's default (no
+/// contact at δ = 0) parts at step 0 on the ball's force, `touch_at_zero = "planes"` explains
+/// it, and the core under LIGGGHTS' conventions then agrees to round-off (measured 1.5e-16).
+#[test]
+fn core_against_liggghts_names_the_touch_rule() {
+    if !common::have("liggghts", "diff touch-at-zero crossdem liggghts") {
+        return;
+    }
+    let scene = touch_scene();
+    let dir = tempfile::tempdir().unwrap();
+    let (code, text) = diff(
+        &[&scene, "crossdem", "liggghts", "--rel", "1e-12"],
+        dir.path(),
+    );
+    assert_eq!(code, 1, "{text}");
+    assert!(text.contains("part at step 0"), "{text}");
+    assert!(text.contains("`ball.fz` first"), "{text}");
+    assert!(
+        text.contains("suggest: touch_at_zero = \"planes\" reproduces liggghts to"),
+        "{text}"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let (code, text) = diff(
+        &[&scene, "crossdem@liggghts", "liggghts", "--rel", "1e-12"],
+        dir.path(),
+    );
+    assert_eq!(code, 0, "{text}");
+}
+
+/// YADE makes both contacts at δ = 0 (the pair and the box): `touch_at_zero = "all"`, and
+/// the core under YADE's conventions agrees within the bound (measured 6.4e-13 relative on the
+/// box's overlap, 1.4e-16 with a `Wall`).
+#[test]
+fn core_against_yade_names_the_touch_rule() {
+    if !common::have("yade", "diff touch-at-zero crossdem yade") {
+        return;
+    }
+    let scene = touch_scene();
+    let dir = tempfile::tempdir().unwrap();
+    let (code, text) = diff(&[&scene, "crossdem", "yade", "--rel", "1e-12"], dir.path());
+    assert_eq!(code, 1, "{text}");
+    assert!(text.contains("part at step 0"), "{text}");
+    assert!(
+        text.contains("suggest: touch_at_zero = \"all\" reproduces yade to"),
+        "{text}"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let (code, text) = diff(
+        &[&scene, "crossdem@yade", "yade", "--rel", "1e-12"],
+        dir.path(),
+    );
+    assert_eq!(code, 0, "{text}");
+}

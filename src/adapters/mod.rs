@@ -14,8 +14,9 @@ pub mod process;
 pub mod quote;
 pub mod yade;
 
+use crate::dem::model::Damping;
 use crate::error::{Error, Result};
-use crate::scene::{Conventions, Setup};
+use crate::scene::{Conventions, Setup, TouchAtZero};
 use crate::trace::Trace;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -32,6 +33,63 @@ pub fn conventions_of(engine: crate::engine::Engine, scene: Conventions) -> Opti
         Engine::Liggghts => Some(liggghts::conventions(scene)),
         Engine::Crossdem | Engine::Analytic => None,
     }
+}
+
+/// The contacts that start exactly touching (δ = 0) with a dashpot and that the engine's
+/// contact rule at δ = 0 counts where the scene's does not, or the other way round: there the
+/// dashpot's c_n·δ̇ acts at t = 0 on one side only. A declared approximation, or `None` when the
+/// rules agree on every such contact.
+pub fn touch_at_zero_declared(setup: &Setup, engine_rule: TouchAtZero) -> Option<String> {
+    let scene_rule = setup.conventions.touch_at_zero;
+    let damped = |a: usize, b: usize| setup.rule(a, b).is_some_and(|r| r.damping != Damping::None);
+    let called = |k: usize| match &setup.spheres[k].name {
+        Some(n) => format!("`{n}`"),
+        None => format!("sphere {k}"),
+    };
+    let mut differ = Vec::new();
+    if engine_rule.plane_touches(0.0) != scene_rule.plane_touches(0.0) {
+        for p in &setup.planes {
+            for (k, sp) in setup.spheres.iter().enumerate() {
+                let delta = sp.radius - (sp.position - p.point).dot(&p.normal);
+                if delta == 0.0 && damped(sp.material, p.material) {
+                    differ.push(format!("{} on plane `{}`", called(k), p.name));
+                }
+            }
+        }
+    }
+    // A pair's δ = 0 is |d|² = r² for both rules (pair_touches), so one value decides.
+    if engine_rule.pair_touches(1.0, 1.0) != scene_rule.pair_touches(1.0, 1.0) {
+        let pos: Vec<_> = setup.spheres.iter().map(|s| s.position).collect();
+        let rad: Vec<_> = setup.spheres.iter().map(|s| s.radius).collect();
+        for (i, j) in crate::dem::broad::exactly_touching_pairs(&pos, &rad) {
+            let (a, b) = (i as usize, j as usize);
+            if damped(setup.spheres[a].material, setup.spheres[b].material) {
+                differ.push(format!("{}–{}", called(a), called(b)));
+            }
+        }
+    }
+    if differ.is_empty() {
+        return None;
+    }
+    let shown = if differ.len() > 6 {
+        format!("{} and {} more", differ[..6].join(", "), differ.len() - 6)
+    } else {
+        differ.join(", ")
+    };
+    let says = |r: TouchAtZero| match r {
+        TouchAtZero::None => "no contact at δ = 0",
+        TouchAtZero::Planes => "a contact at δ = 0 on planes only",
+        TouchAtZero::All => "a contact at δ = 0 everywhere",
+    };
+    Some(format!(
+        "{shown} start(s) exactly touching (δ = 0) with a dashpot: the engine makes {}, the \
+         scene (conventions.touch_at_zero = \"{}\") makes {}, so c_n·δ̇ acts at t = 0 on one side \
+         only (set touch_at_zero to the engine's, or start with a small gap, to compare step \
+         by step)",
+        says(engine_rule),
+        scene_rule.name(),
+        says(scene_rule)
+    ))
 }
 
 /// Trace columns a staged specimen's script and deck do not produce, and why.

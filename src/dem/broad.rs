@@ -9,6 +9,7 @@
 //! The touching pairs are exactly those a fresh search would find, so the list changes speed,
 //! never results.
 
+use crate::scene::TouchAtZero;
 use nalgebra::Vector3;
 use rayon::prelude::*;
 
@@ -170,7 +171,9 @@ impl PlaneList {
             .par_iter()
             .map(|p| {
                 (0..pos.len())
-                    .filter(|&b| radius[b] - (pos[b] - p.point).dot(&p.normal) > -skin)
+                    // ≥: a sphere at a gap of exactly the skin can reach δ = 0, a contact
+                    // under `TouchAtZero::Planes`, before the list is stale.
+                    .filter(|&b| radius[b] - (pos[b] - p.point).dot(&p.normal) >= -skin)
                     .map(|b| b as u32)
                     .collect()
             })
@@ -196,7 +199,11 @@ fn pairs_within(pos: &[Vector3<f64>], radius: &[f64], skin: f64, out: &mut Vec<(
                 grid.for_neighbours(&pi, |j| {
                     if j > i {
                         let r = ri + radius[j] + skin;
-                        if (pos[j] - pi).norm_squared() < r * r {
+                        let d2 = (pos[j] - pi).norm_squared();
+                        // A list (skin > 0) keeps the pairs at exactly r + skin too: both
+                        // spheres may move skin/2 before it is stale and then touch at δ = 0,
+                        // a contact under `TouchAtZero::All`.
+                        if d2 < r * r || (skin > 0.0 && d2 == r * r) {
                             row.push(j as u32);
                         }
                     }
@@ -253,7 +260,8 @@ impl NeighbourList {
         &self.built_at
     }
 
-    /// The touching pairs at `pos`, sorted by (i, j): the same set `touching_pairs` finds.
+    /// The touching pairs at `pos`, sorted by (i, j): the same set `touching_pairs` finds
+    /// (with `TouchAtZero::None`; `rule` says whether exactly touching pairs are in).
     /// `moved`, when the caller has it, is the largest squared displacement of a sphere since
     /// the last build ([`NeighbourList::built_at`]), which spares a pass over the spheres.
     pub fn touching(
@@ -261,6 +269,7 @@ impl NeighbourList {
         pos: &[Vector3<f64>],
         radius: &[f64],
         moved: Option<f64>,
+        rule: TouchAtZero,
         out: &mut Vec<(u32, u32)>,
     ) {
         if self.stale(pos, moved) {
@@ -281,7 +290,7 @@ impl NeighbourList {
                 for &(i, j) in c {
                     let (a, b) = (i as usize, j as usize);
                     let r = radius[a] + radius[b];
-                    if (pos[b] - pos[a]).norm_squared() < r * r {
+                    if rule.pair_touches((pos[b] - pos[a]).norm_squared(), r) {
                         kept.push((i, j));
                     }
                 }
@@ -291,6 +300,20 @@ impl NeighbourList {
             out.extend_from_slice(c);
         }
     }
+}
+
+/// The pairs exactly touching, |d|² = (r_i + r_j)², sorted: where the contact rule at δ = 0
+/// (`TouchAtZero`) decides whether a contact exists.
+pub fn exactly_touching_pairs(pos: &[Vector3<f64>], radius: &[f64]) -> Vec<(u32, u32)> {
+    // The smallest positive skin keeps the list's `d² = (r + skin)²` pairs, which are the
+    // exactly touching ones (r + MIN_POSITIVE rounds to r).
+    let mut out = Vec::new();
+    pairs_within(pos, radius, f64::MIN_POSITIVE, &mut out);
+    out.retain(|&(i, j)| {
+        let r = radius[i as usize] + radius[j as usize];
+        (pos[j as usize] - pos[i as usize]).norm_squared() == r * r
+    });
+    out
 }
 
 /// Overlapping pairs as indices, for scene validation.
@@ -306,6 +329,40 @@ pub fn overlapping_pairs(pos: &[Vector3<f64>], radius: &[f64]) -> Vec<(usize, us
 mod tests {
     use super::*;
     use crate::scene::SplitMix64;
+
+    /// An exactly touching pair (|d|² = r², here 1 = 1·1) is a contact under `All` only, and
+    /// stays one after the spheres moved skin/2 each towards it from a gap of one skin (the
+    /// list kept it); a sphere on a plane at δ = 0 is one under `Planes` and `All`.
+    #[test]
+    fn the_rule_at_zero_overlap_decides_exact_touches() {
+        let pos = vec![Vector3::zeros(), Vector3::new(1.0, 0.0, 0.0)];
+        let radius = vec![0.5, 0.5];
+        for (rule, n) in [
+            (TouchAtZero::None, 0),
+            (TouchAtZero::Planes, 0),
+            (TouchAtZero::All, 1),
+        ] {
+            let mut out = Vec::new();
+            NeighbourList::new(0.25).touching(&pos, &radius, None, rule, &mut out);
+            assert_eq!(out.len(), n, "{rule:?}");
+        }
+        // Built 0.5 apart (gap = skin), then each moved skin/2 = 0.25 inwards: δ = 0.
+        let apart = vec![Vector3::new(-0.25, 0.0, 0.0), Vector3::new(1.25, 0.0, 0.0)];
+        let mut list = NeighbourList::new(0.5);
+        let mut out = Vec::new();
+        list.touching(&apart, &radius, None, TouchAtZero::All, &mut out);
+        assert!(out.is_empty());
+        list.touching(&pos, &radius, Some(0.0625), TouchAtZero::All, &mut out);
+        assert_eq!(
+            (list.builds, out.len()),
+            (1, 1),
+            "kept by the list, found touching"
+        );
+        assert_eq!(exactly_touching_pairs(&pos, &radius), vec![(0, 1)]);
+        assert!(!TouchAtZero::None.plane_touches(0.0));
+        assert!(TouchAtZero::Planes.plane_touches(0.0) && TouchAtZero::All.plane_touches(0.0));
+        assert!(!TouchAtZero::All.plane_touches(-1e-300));
+    }
 
     /// The cell list finds exactly the pairs a brute-force double loop finds.
     #[test]
@@ -367,7 +424,7 @@ mod tests {
             for p in planes.iter_mut() {
                 p.point += p.normal * 0.012; // faster than any sphere
             }
-            pairs.touching(&pos, &radius, None, &mut scratch);
+            pairs.touching(&pos, &radius, None, TouchAtZero::None, &mut scratch);
             list.update(&pos, &radius, &planes, pairs.builds);
             for (k, p) in planes.iter().enumerate() {
                 let touch = |b: usize| radius[b] - (pos[b] - p.point).dot(&p.normal) > 0.0;
@@ -407,7 +464,7 @@ mod tests {
             for (p, v) in pos.iter_mut().zip(&vel) {
                 *p += v * 0.01;
             }
-            list.touching(&pos, &radius, None, &mut a);
+            list.touching(&pos, &radius, None, TouchAtZero::None, &mut a);
             touching_pairs(&pos, &radius, &mut b);
             assert_eq!(a, b);
         }

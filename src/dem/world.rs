@@ -813,8 +813,13 @@ impl World {
     fn compute_forces(&mut self, ctx: &StepContext, moved: Option<f64>) {
         let t0 = Instant::now();
         let mut candidates = std::mem::take(&mut self.candidates);
-        self.neighbours
-            .touching(&self.pos, &self.radius, moved, &mut candidates);
+        self.neighbours.touching(
+            &self.pos,
+            &self.radius,
+            moved,
+            self.conventions.touch_at_zero,
+            &mut candidates,
+        );
         let t1 = Instant::now();
         self.timers.broad += t1 - t0;
 
@@ -845,6 +850,7 @@ impl World {
         let mut touching = std::mem::take(&mut self.plane_touching);
         touching.resize_with(self.planes.len(), Vec::new);
         let this = &*self;
+        let rule = this.conventions.touch_at_zero;
         this.plane_list
             .near
             .par_iter()
@@ -854,7 +860,7 @@ impl World {
                 t.clear();
                 t.extend(
                     near.iter()
-                        .filter(|&&b| this.wall_geometry(p, b as usize).delta > 0.0)
+                        .filter(|&&b| rule.plane_touches(this.wall_geometry(p, b as usize).delta))
                         .map(|&b| (p as u32, b)),
                 );
             });

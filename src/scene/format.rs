@@ -270,6 +270,51 @@ pub struct Conventions {
     /// How a Hertz–Mindlin tangential spring answers its stiffness changing with the overlap.
     #[serde(default)]
     pub mindlin_spring: MindlinSpring,
+    /// Whether a sphere exactly touching (δ = 0) another body is in contact.
+    #[serde(default)]
+    pub touch_at_zero: TouchAtZero,
+}
+
+/// The contact-detection rule at δ = 0. It decides nothing for the spring (k·0 = 0, and a
+/// Hertz contact's stiffness and dashpot vanish with √δ) but a linear dashpot acts at once,
+/// c_n·δ̇, and a contact that exists carries (and may start) spring history; so the rule is
+/// seen where bodies start, end or pass a step exactly touching (a scene built on a grid).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TouchAtZero {
+    /// A contact needs δ > 0 (LIGGGHTS' pair style: `rsq < radsum²`).
+    #[default]
+    None,
+    /// Sphere–plane contacts exist at δ = 0, sphere pairs need δ > 0 (LIGGGHTS: its walls,
+    /// primitive and mesh, test `deltan <= 0`; its pair style is strict).
+    Planes,
+    /// Every contact exists at δ = 0 (YADE: the interaction is made at δ = 0, for pairs and
+    /// boxes alike; measured).
+    All,
+}
+
+impl TouchAtZero {
+    /// The name in scenes.
+    pub fn name(self) -> &'static str {
+        match self {
+            TouchAtZero::None => "none",
+            TouchAtZero::Planes => "planes",
+            TouchAtZero::All => "all",
+        }
+    }
+
+    /// Whether a sphere–plane contact at overlap δ exists.
+    #[inline]
+    pub fn plane_touches(self, delta: f64) -> bool {
+        delta > 0.0 || (delta == 0.0 && self != TouchAtZero::None)
+    }
+
+    /// Whether spheres whose squared centre distance is `d2` and radii sum `r` touch.
+    #[inline]
+    pub fn pair_touches(self, d2: f64, r: f64) -> bool {
+        let r2 = r * r;
+        d2 < r2 || (d2 == r2 && self == TouchAtZero::All)
+    }
 }
 
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]

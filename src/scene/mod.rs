@@ -14,7 +14,7 @@ mod validate;
 
 pub use format::{
     Conventions, Field, HistoryAtStep0, HistoryUpdate, Integrator, MindlinSpring, RestitutionRule,
-    RollingHistory, SceneFile, WallRollingSpin, WallTorqueArm,
+    RollingHistory, SceneFile, TouchAtZero, WallRollingSpin, WallTorqueArm,
 };
 pub use grid::SplitMix64;
 pub use text::{check_name, shown, Num, NAME_PATTERN};

@@ -629,31 +629,10 @@ fn declare_conventions(
                 .into(),
         );
     }
-    // A primitive wall counts δ = 0 as a contact (`deltan <= 0` in fix_wall_gran.cpp), the core
-    // (and LIGGGHTS' own pair style) only δ > 0: with a dashpot that is a c_n·v_n force.
-    let touching: Vec<String> = setup
-        .planes
-        .iter()
-        .enumerate()
-        .flat_map(|(i, p)| {
-            setup.spheres.iter().enumerate().filter_map(move |(k, sp)| {
-                let delta = sp.radius - (sp.position - p.point).dot(&p.normal);
-                let damped = setup
-                    .rule(sp.material, p.material)
-                    .is_some_and(|r| r.damping != Damping::None);
-                (delta == 0.0 && damped)
-                    .then(|| format!("sphere {k} on plane `{}`", setup.planes[i].name))
-            })
-        })
-        .collect();
-    if !touching.is_empty() {
-        declared.push(format!(
-            "{} start(s) exactly touching (δ = 0) with a dashpot: LIGGGHTS' primitive wall counts \
-             δ = 0 as a contact and applies c_n·δ̇ at once, the core starts the contact at δ > 0 \
-             (start with a small gap to compare step by step)",
-            touching.join(", ")
-        ));
-    }
+    declared.extend(crate::adapters::touch_at_zero_declared(
+        setup,
+        super::conventions(setup.conventions).touch_at_zero,
+    ));
     if (has_tangential || has_rolling)
         && setup.conventions.history_at_step0 == HistoryAtStep0::Store
     {

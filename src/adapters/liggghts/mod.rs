@@ -17,7 +17,7 @@ use super::{engine_error, failure_text, process, run_error, AdapterOptions, Exte
 use super::{Generated, Provenance, WorkDir};
 use crate::error::{Error, Result};
 use crate::scene::{
-    Conventions, HistoryAtStep0, HistoryUpdate, MindlinSpring, RollingHistory, Setup,
+    Conventions, HistoryAtStep0, HistoryUpdate, MindlinSpring, RollingHistory, Setup, TouchAtZero,
     WallRollingSpin, WallTorqueArm,
 };
 use std::path::{Path, PathBuf};
@@ -31,7 +31,9 @@ pub const ENGINE: &str = "liggghts";
 /// (`tangential_model_history.h`), wall torque arm R − δ/2, no spring history stored in the
 /// set-up pass (`shearupdate = 0`), the `epsd2` rolling moment never turned, and a wall contact's
 /// spin scaled by (R − δ/2)/(R − δ) (`surface_model_default.h`), and the Mindlin spring's
-/// elongation kept as its history (`tangential history`).
+/// elongation kept as its history (`tangential history`), and δ = 0 a contact on its walls
+/// (`deltan <= 0` in `fix_wall_gran.cpp`, primitive and mesh) but not between spheres
+/// (`rsq < radsum²` in the pair style; measured).
 pub fn conventions(_scene: Conventions) -> Conventions {
     Conventions {
         tangential_history: HistoryUpdate::Project,
@@ -40,6 +42,7 @@ pub fn conventions(_scene: Conventions) -> Conventions {
         rolling_history: RollingHistory::Keep,
         wall_rolling_spin: WallRollingSpin::OmegaArmRatio,
         mindlin_spring: MindlinSpring::Total,
+        touch_at_zero: TouchAtZero::Planes,
     }
 }
 

@@ -15,7 +15,7 @@ use crate::dem::model::{ContactRule, Damping};
 use crate::error::{Error, Result};
 use crate::scene::{
     Conventions, Field, HistoryAtStep0, HistoryUpdate, MindlinSpring, RollingHistory, Setup,
-    WallRollingSpin, WallTorqueArm,
+    TouchAtZero, WallRollingSpin, WallTorqueArm,
 };
 use crate::trace::Trace;
 use std::path::{Path, PathBuf};
@@ -509,8 +509,9 @@ fn axis_of(n: &nalgebra::Vector3<f64>) -> Option<(usize, i32)> {
 /// YADE's conventions for the generated script: the tangential and rolling histories rotated
 /// with the contact frame (`ScGeom::rotate`, `ScGeom6D`), the wall arm of the plane kind the
 /// scene's `wall_torque_arm` selects (`Box` R − δ/2, `Wall` R − δ), history stored from the
-/// first step, the Mindlin shear force as the history (incremental), and the scene's wall rolling spin (ω exactly; LIGGGHTS' factor through alphaKr,
-/// exact at the static overlap).
+/// first step, the Mindlin shear force as the history (incremental), the scene's wall rolling
+/// spin (ω exactly; LIGGGHTS' factor through alphaKr, exact at the static overlap), and δ = 0
+/// a contact for pairs and walls (the interaction is made at δ = 0; measured).
 pub fn conventions(scene: Conventions) -> Conventions {
     Conventions {
         tangential_history: HistoryUpdate::Rotate,
@@ -520,6 +521,7 @@ pub fn conventions(scene: Conventions) -> Conventions {
         // Omega exactly; the LIGGGHTS factor through alphaKr (declared, exact at δ = δs).
         wall_rolling_spin: scene.wall_rolling_spin,
         mindlin_spring: MindlinSpring::Incremental,
+        touch_at_zero: TouchAtZero::All,
     }
 }
 
@@ -662,6 +664,10 @@ fn plan(setup: &Setup) -> Result<Plan<'_>> {
             ));
         }
     }
+    declared.extend(super::touch_at_zero_declared(
+        setup,
+        conventions(setup.conventions).touch_at_zero,
+    ));
     let (mats, cohfrict) = material_values(setup, &mut declared, &pairs, &names, rolling)?;
     let has_damping = pairs.iter().any(|p| p.2.damping != Damping::None);
     let has_tangential = pairs.iter().any(|p| p.2.tangential.is_some());

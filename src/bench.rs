@@ -15,7 +15,7 @@
 
 use crate::adapters::{liggghts, yade, AdapterOptions, PlainRun};
 use crate::error::Result;
-use crate::run::{run_core, RunOptions};
+use crate::run::{run_core, Engine, RunOptions};
 use crate::scene::Setup;
 use std::time::Duration;
 
@@ -112,7 +112,7 @@ pub fn cut(setup: &Setup, steps: u64) -> Setup {
 /// each engine configuration is followed by the plain script or deck on the same steps.
 pub fn bench(
     setup: &Setup,
-    engines: &[String],
+    engines: &[Engine],
     timeout: Duration,
     plain: Option<&Plain>,
 ) -> Vec<Row> {
@@ -141,7 +141,7 @@ pub fn bench(
         },
     };
     for workers in [1usize, 2] {
-        if engines.iter().any(|e| e == "crossdem") {
+        if engines.contains(&Engine::Crossdem) {
             let opts = RunOptions {
                 threads: Some(workers),
                 ..Default::default()
@@ -150,8 +150,8 @@ pub fn bench(
             rows.push(row("crossdem", workers, false, None, r));
         }
     }
-    for engine in ["liggghts", "yade"] {
-        if !engines.iter().any(|e| e == engine) {
+    for (id, engine) in [(Engine::Liggghts, "liggghts"), (Engine::Yade, "yade")] {
+        if !engines.contains(&id) {
             continue;
         }
         for workers in [1usize, 2] {

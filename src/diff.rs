@@ -28,6 +28,7 @@
 
 use crate::adapters::{self, AdapterOptions, ContactKey};
 use crate::dem::{ContactProbe, World};
+use crate::engine::EngineId;
 use crate::error::{Error, Result};
 use crate::run::{run_core, Engine, RunOptions};
 use crate::scene::{Conventions, Field, Setup, Track};
@@ -75,22 +76,16 @@ impl Side {
 impl FromStr for Side {
     type Err = Error;
     fn from_str(s: &str) -> Result<Side> {
-        let engine = |e: &str| match e {
-            "yade" => Some(Engine::Yade),
-            "liggghts" => Some(Engine::Liggghts),
-            _ => None,
-        };
         let (base, unclamped) = match s.split_once(':') {
             Some((base, "unclamped")) => (base, Some(true)),
             Some(_) => (s, None),
             None => (s, Some(false)),
         };
-        let who = match base {
-            "crossdem" => Some(Who::Core),
-            _ => match base.strip_prefix("crossdem@") {
-                Some(e) => engine(e).map(Who::CoreAs),
-                None => engine(base).map(Who::External),
-            },
+        let who = match base.parse::<EngineId>() {
+            Ok(EngineId::Crossdem) => Some(Who::Core),
+            Ok(EngineId::CrossdemAs(e)) => Some(Who::CoreAs(e.into())),
+            Ok(EngineId::External(e)) => Some(Who::External(e.into())),
+            Ok(EngineId::Analytic) | Err(_) => None,
         };
         match (who, unclamped) {
             (Some(who), Some(unclamped)) => Ok(Side { who, unclamped }),

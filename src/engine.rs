@@ -139,6 +139,17 @@ impl From<External> for Engine {
     }
 }
 
+impl From<Engine> for EngineId {
+    fn from(e: Engine) -> EngineId {
+        match e {
+            Engine::Crossdem => EngineId::Crossdem,
+            Engine::Analytic => EngineId::Analytic,
+            Engine::Yade => EngineId::External(External::Yade),
+            Engine::Liggghts => EngineId::External(External::Liggghts),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

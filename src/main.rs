@@ -280,9 +280,9 @@ struct VerifyArgs {
     /// Stored references to fall back on (default: ./reference).
     #[arg(long)]
     references: Option<PathBuf>,
-    /// Engines to include (default: all): crossdem,yade,liggghts,analytic.
+    /// Engines to include (default: all), comma-separated.
     #[arg(long, value_delimiter = ',')]
-    engines: Vec<String>,
+    engines: Vec<Engine>,
     /// Include the long cases (the full 6,750-sphere biaxial specimen).
     #[arg(long)]
     full: bool,
@@ -327,9 +327,9 @@ struct DiffArgs {
 struct ConvergeArgs {
     /// Case name or path to a .toml scene.
     case: String,
-    /// Engines: crossdem, yade, liggghts.
-    #[arg(long, value_delimiter = ',', default_values_t = ["crossdem".to_string()])]
-    engines: Vec<String>,
+    /// Engines, comma-separated (the exact solution is the reference, not an engine).
+    #[arg(long, value_delimiter = ',', default_value = "crossdem", value_parser = runnable())]
+    engines: Vec<Engine>,
     /// Core variants (integrator schemes): default, accurate. The engines run default only.
     #[arg(long, value_delimiter = ',', default_values_t = ["default".to_string()])]
     variants: Vec<String>,
@@ -366,12 +366,24 @@ struct BenchArgs {
     /// Steps every configuration runs.
     #[arg(long, default_value_t = 10000)]
     steps: u64,
-    /// Engines to include (default: all): crossdem,liggghts,yade.
-    #[arg(long, value_delimiter = ',', default_values_t = ["crossdem".to_string(), "liggghts".to_string(), "yade".to_string()])]
-    engines: Vec<String>,
+    /// Engines to include (default: all three), comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "crossdem,liggghts,yade", value_parser = runnable())]
+    engines: Vec<Engine>,
     /// Wall-clock limit of one external run, s.
     #[arg(long, default_value_t = 3600)]
     timeout: u64,
+}
+
+/// The engines that run a scene (`bench`, `converge`): every `Engine` but the exact solution,
+/// so that `--help` lists only what the flag accepts.
+fn runnable() -> impl clap::builder::TypedValueParser<Value = Engine> {
+    use clap::builder::TypedValueParser as _;
+    use clap::ValueEnum as _;
+    clap::builder::PossibleValuesParser::new(
+        [Engine::Crossdem, Engine::Yade, Engine::Liggghts]
+            .map(|e| e.to_possible_value().expect("every Engine has a value")),
+    )
+    .map(|s| Engine::from_str(&s, false).expect("one of the listed values"))
 }
 
 fn main() -> ExitCode {
@@ -796,14 +808,6 @@ fn cmd_bench(args: BenchArgs) -> Result<ExitCode, Error> {
     if steps == 0 {
         return Err(Error::Usage("--steps: must be at least 1".into()));
     }
-    if let Some(e) = engines
-        .iter()
-        .find(|e| !["crossdem", "liggghts", "yade"].contains(&e.as_str()))
-    {
-        return Err(Error::Usage(format!(
-            "--engines: unknown engine `{e}`; choose from crossdem, liggghts, yade"
-        )));
-    }
     let setup = crossdem::bench::setup_for(&case, steps)?;
     let plain = crossdem::bench::plain_for(&case);
     let timeout = timeout_arg("--timeout", timeout as f64)?;
@@ -870,19 +874,7 @@ fn cmd_converge(args: ConvergeArgs) -> Result<ExitCode, Error> {
     use crossdem::converge;
     let limits = limits.limits();
     let mut list = Vec::new();
-    for e in &engines {
-        let engine = match e.as_str() {
-            "crossdem" => Engine::Crossdem,
-            "yade" => Engine::Yade,
-            "liggghts" => Engine::Liggghts,
-            other => {
-                return Err(Error::Usage(format!(
-                    "--engines: unknown engine `{}`; choose from crossdem, yade, \
-                     liggghts (the exact solution is the reference, not an engine)",
-                    other.escape_debug()
-                )))
-            }
-        };
+    for &engine in &engines {
         if !list.contains(&engine) {
             list.push(engine);
         }
@@ -1059,6 +1051,7 @@ fn cmd_verify(args: VerifyArgs) -> Result<ExitCode, Error> {
         cases
     };
     let _lock = crossdem::lifecycle::lock_dir(&out)?;
+    let engines: Vec<crossdem::engine::EngineId> = engines.into_iter().map(Into::into).collect();
     let report = verify::verify(&cases, &out, &opts, &references, &engines)?;
     crossdem::report::write_all(&out, &report)?;
     let text = crossdem::report::console::render(&report, &out.join("verify.json"));

@@ -375,6 +375,19 @@ fn an_external_only_flag_refuses_the_core_and_lists_what_it_accepts() {
             "{args:?} must list the accepted values: {t}"
         );
     }
+    // `bench` and `converge` run a scene: every engine but the exact solution.
+    for args in [
+        &["bench", "stack9", "--engines", "crossdem,analytic"][..],
+        &["converge", "stack9", "--engines", "analytic"][..],
+    ] {
+        let o = crossdem(args);
+        let t = text(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {t}");
+        assert!(
+            t.contains("possible values: crossdem, yade, liggghts"),
+            "{args:?} must list the accepted values: {t}"
+        );
+    }
     let help = text(&crossdem(&["generate", "--help"]));
     assert!(
         !help.contains("crossdem:") && !help.contains("analytic"),

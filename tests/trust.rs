@@ -339,6 +339,7 @@ fn copy_reference(root: &Path, case: &str, engine: &str) -> PathBuf {
 #[test]
 fn a_stale_reference_is_reported_never_used() {
     use crossdem::engine::{EngineId, External};
+    let yade_id = || EngineId::External(External::Yade);
     use crossdem::verify::CheckSource;
     let root = tempfile::tempdir().unwrap();
     let out = tempfile::tempdir().unwrap();
@@ -356,7 +357,7 @@ fn a_stale_reference_is_reported_never_used() {
             out.path(),
             &opts,
             root.path(),
-            &["yade".into()],
+            &[yade_id()],
         )
         .unwrap()
     };

@@ -184,7 +184,14 @@ fn engines_flag_limits_the_checks_and_rejects_unknown_names() {
     }
     let (code, text) = crossdem(&["verify", "--out", o, "--engines", "yad"], &[]);
     assert_eq!(code, Some(2), "{text}");
-    assert!(text.contains("unknown engine `yad`"), "{text}");
+    assert!(
+        text.contains("invalid value 'yad' for '--engines"),
+        "{text}"
+    );
+    assert!(
+        text.contains("possible values: crossdem, analytic, yade, liggghts"),
+        "{text}"
+    );
 }
 
 /// The plan keeps the checks whose engines `--engines` allows (the core under any engine's

@@ -418,17 +418,20 @@ pub fn verify(
     out: &Path,
     opts: &RunOptions,
     references: &Path,
-    engines: &[String],
+    engines: &[EngineId],
 ) -> Result<VerifyReport> {
-    let wanted = engines
+    // The engines are a filter on what each case's checks name; `crossdem@ENGINE` runs
+    // wherever its external engine's checks do.
+    if let Some(e) = engines
         .iter()
-        .map(|e| match e.parse::<EngineId>() {
-            Ok(id @ (EngineId::Crossdem | EngineId::Analytic | EngineId::External(_))) => Ok(id),
-            _ => Err(crate::Error::Usage(format!(
-                "--engines: unknown engine `{e}`; choose from crossdem, yade, liggghts, analytic"
-            ))),
-        })
-        .collect::<Result<Vec<EngineId>>>()?;
+        .find(|e| matches!(e, EngineId::CrossdemAs(_)))
+    {
+        return Err(crate::Error::Usage(format!(
+            "--engines: `{e}` is not an engine to select; choose from crossdem, yade, liggghts, \
+             analytic"
+        )));
+    }
+    let wanted = engines.to_vec();
     let names: Vec<String> = if names.is_empty() {
         cases::default_names(false)
     } else {

@@ -222,14 +222,18 @@ pub fn load(name_or_path: &str) -> Result<Setup> {
 
 /// [`load`] with the limits a run is held to (`--max-memory`, `--max-disk`).
 pub fn load_with(name_or_path: &str, limits: &crate::resources::Limits) -> Result<Setup> {
-    if let Some(c) = find(name_or_path) {
-        return Ok(scene::parse_with(c.text, Path::new(c.file), limits)?);
-    }
-    let path = PathBuf::from(name_or_path);
-    if path.extension().is_some_and(|e| e == "toml") || path.exists() {
-        return Ok(scene::load_with(&path, limits)?);
-    }
-    Err(Error::UnknownCase {
-        name: name_or_path.to_string(),
-    })
+    let setup = if let Some(c) = find(name_or_path) {
+        scene::parse_with(c.text, Path::new(c.file), limits)?
+    } else {
+        let path = PathBuf::from(name_or_path);
+        if !(path.extension().is_some_and(|e| e == "toml") || path.exists()) {
+            return Err(Error::UnknownCase {
+                name: name_or_path.to_string(),
+            });
+        }
+        scene::load_with(&path, limits)?
+    };
+    // Above the scene layer: which metrics the exact solution gives is the analytic module's.
+    crate::analytic::refuse_uncovered(&setup)?;
+    Ok(setup)
 }

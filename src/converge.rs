@@ -26,7 +26,6 @@ use crate::scene::{Integrator, ResolvedSummary, Setup};
 use crate::summary::{fitted_order, Metrics};
 use serde::Serialize;
 use std::collections::BTreeMap;
-use std::path::Path;
 use std::time::Instant;
 
 /// Most rungs a ladder may have: each halving doubles a run's cost, so 16 rungs below a case's
@@ -401,7 +400,7 @@ pub fn run_plan(
                             rec.trace_bytes = o.trace.csv_bytes();
                             rec.output_every = s.output_every;
                             rec.metrics = o.summary.metrics;
-                            rec.exact = crate::verify::analytic_metrics(&s).map(|mut m| {
+                            rec.exact = crate::analytic::metrics(&s).map(|mut m| {
                                 m.insert("energy_max_rel_dev".into(), 0.0);
                                 m
                             });
@@ -773,52 +772,6 @@ pub fn file_stem(metric: &str) -> String {
             }
         })
         .collect()
-}
-
-/// Writes `dir/converge.json`, `dir/converge.html` and the plots as one set: `dir` is replaced
-/// as a whole ([`crate::lifecycle::OutputSet`]).
-pub fn write(dir: &Path, report: &Report) -> Result<()> {
-    let set = crate::lifecycle::OutputSet::begin(dir)?;
-    let json = serde_json::to_string_pretty(report).expect("report serialises");
-    crate::trace::write_atomic(
-        &set.path().join("converge.json"),
-        format!("{json}\n").as_bytes(),
-    )?;
-    let mut plots = Vec::new();
-    for r in &report.references {
-        let rows: Vec<&Row> = report
-            .rows
-            .iter()
-            .filter(|x| x.metric == r.metric)
-            .collect();
-        if rows.iter().all(|x| x.error.is_none()) {
-            continue;
-        }
-        let stem = file_stem(&r.metric);
-        let by_dt = crate::report::plot::convergence(
-            &format!("{}: error against dt", r.metric),
-            "dt [s]",
-            &rows,
-            |x| x.dt,
-            false,
-        );
-        let by_time = crate::report::plot::convergence(
-            &format!("{}: error against solver time", r.metric),
-            "solver wall time [s]",
-            &rows,
-            |x| x.wall_s,
-            true,
-        );
-        crate::trace::write_atomic(&set.path().join(format!("{stem}-dt.svg")), by_dt.as_bytes())?;
-        crate::trace::write_atomic(
-            &set.path().join(format!("{stem}-time.svg")),
-            by_time.as_bytes(),
-        )?;
-        plots.push((r.metric.clone(), by_dt, by_time));
-    }
-    let html = crate::report::html::converge(report, &plots);
-    crate::trace::write_atomic(&set.path().join("converge.html"), html.as_bytes())?;
-    set.commit()
 }
 
 /// The terminal table: the runs, the references and the fits.

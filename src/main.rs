@@ -967,7 +967,7 @@ fn cmd_converge(args: ConvergeArgs) -> Result<ExitCode, Error> {
             );
         }
     })?;
-    converge::write(&out, &report)?;
+    crossdem::report::write_converge(&out, &report)?;
     out!("{}", converge::table(&report));
     outln!("wrote {}", out.join("converge.json").display());
     let failed = report.runs.iter().filter(|r| r.failed.is_some()).count();

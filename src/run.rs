@@ -1,6 +1,7 @@
 //! Running a scene in an engine and writing `DIR/<engine>/trace.csv` and `summary.json`.
 
-use crate::analytic::drop::{DropParams, DropSolution};
+use crate::analytic::drop::DropSolution;
+pub use crate::analytic::drop_params;
 use crate::dem::{specimen, Energy, World};
 use crate::error::{Error, Result};
 pub use crate::scene::columns::columns;
@@ -491,52 +492,6 @@ pub fn run_core_with(
                 exact: Default::default(),
             },
         ))
-    })
-}
-
-/// The drop parameters of a scene, if it is a single sphere dropped straight down on a
-/// horizontal plane under gravity: the setting the exact solution covers.
-pub fn drop_params(setup: &Setup) -> Result<DropParams> {
-    let unsupported = |why: &str| {
-        Error::Analytic(format!(
-            "scene `{}`: {why}; the exact drop solution needs one sphere falling straight down \
-             on one horizontal plane at z = 0 under gravity along −z",
-            setup.name
-        ))
-    };
-    let [s] = setup.spheres.as_slice() else {
-        return Err(unsupported("not exactly one sphere"));
-    };
-    let [p] = setup.planes.as_slice() else {
-        return Err(unsupported("not exactly one plane"));
-    };
-    if p.normal != nalgebra::Vector3::z() || p.point.z != 0.0 {
-        return Err(unsupported("the plane is not z = 0 with normal +z"));
-    }
-    if setup.gravity.x != 0.0 || setup.gravity.y != 0.0 || setup.gravity.z >= 0.0 {
-        return Err(unsupported("gravity is not along −z"));
-    }
-    if s.velocity.x != 0.0 || s.velocity.y != 0.0 || s.spin != nalgebra::Vector3::zeros() {
-        return Err(unsupported("the sphere moves sideways or spins"));
-    }
-    let rule = setup
-        .rule(s.material, p.material)
-        .ok_or_else(|| unsupported("no sphere–plane rule"))?;
-    if rule.hertz.is_some() {
-        return Err(unsupported(
-            "the rule is Hertzian (src/analytic/hertz.rs has its reference)",
-        ));
-    }
-    let cn = rule.damping.cn(s.mass, rule.kn).unwrap_or(0.0);
-    Ok(DropParams {
-        mass: s.mass,
-        radius: s.radius,
-        z0: s.position.z,
-        v0: s.velocity.z,
-        kn: rule.kn,
-        cn,
-        g: -setup.gravity.z,
-        no_tension: rule.no_tension,
     })
 }
 

@@ -394,3 +394,44 @@ fn an_external_only_flag_refuses_the_core_and_lists_what_it_accepts() {
         "{help}"
     );
 }
+
+/// `against = "analytic"` where the exact solution gives no such metric (or no trace) is a
+/// scene error at `check`, naming the field and what the exact solution of the scene gives.
+#[test]
+fn check_refuses_an_analytic_comparison_the_scene_has_no_solution_for() {
+    let dir = tempfile::tempdir().unwrap();
+    let base = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/cases/oblique-stick.toml"
+    ))
+    .unwrap();
+    let n = base.matches("[[tolerances]]").count();
+    for (extra, field, says) in [
+        (
+            "metric = \"normal_impulse\"",
+            format!("tolerances[{n}].against"),
+            "gives only `impulse_ratio` (metric `normal_impulse` asked)",
+        ),
+        (
+            "quantity = \"a.x\"",
+            format!("tolerances[{n}].against"),
+            "has a trace only for a sphere dropped on a plane",
+        ),
+    ] {
+        let path = dir.path().join("scene.toml");
+        std::fs::write(
+            &path,
+            format!(
+                "{base}\n[[tolerances]]\n{extra}\nagainst = \"analytic\"\nabs = 1e-3\nreason = \"x\"\n"
+            ),
+        )
+        .unwrap();
+        let o = crossdem(&["check", path.to_str().unwrap()]);
+        let t = text(&o);
+        assert_eq!(o.status.code(), Some(2), "{t}");
+        assert!(
+            t.contains(&format!("field `{field}`")) && t.contains(says),
+            "{t}"
+        );
+    }
+}

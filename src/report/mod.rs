@@ -45,3 +45,49 @@ pub fn write_all(out: &Path, report: &VerifyReport) -> Result<()> {
     )?;
     Ok(())
 }
+
+/// Writes `dir/converge.json`, `dir/converge.html` and the plots as one set: `dir` is replaced
+/// as a whole ([`crate::lifecycle::OutputSet`]).
+pub fn write_converge(dir: &Path, report: &crate::converge::Report) -> Result<()> {
+    let set = crate::lifecycle::OutputSet::begin(dir)?;
+    let json = serde_json::to_string_pretty(report).expect("report serialises");
+    write_atomic(
+        &set.path().join("converge.json"),
+        format!("{json}\n").as_bytes(),
+    )?;
+    let mut plots = Vec::new();
+    for r in &report.references {
+        let rows: Vec<&crate::converge::Row> = report
+            .rows
+            .iter()
+            .filter(|x| x.metric == r.metric)
+            .collect();
+        if rows.iter().all(|x| x.error.is_none()) {
+            continue;
+        }
+        let stem = crate::converge::file_stem(&r.metric);
+        let by_dt = plot::convergence(
+            &format!("{}: error against dt", r.metric),
+            "dt [s]",
+            &rows,
+            |x| x.dt,
+            false,
+        );
+        let by_time = plot::convergence(
+            &format!("{}: error against solver time", r.metric),
+            "solver wall time [s]",
+            &rows,
+            |x| x.wall_s,
+            true,
+        );
+        write_atomic(&set.path().join(format!("{stem}-dt.svg")), by_dt.as_bytes())?;
+        write_atomic(
+            &set.path().join(format!("{stem}-time.svg")),
+            by_time.as_bytes(),
+        )?;
+        plots.push((r.metric.clone(), by_dt, by_time));
+    }
+    let html = html::converge(report, &plots);
+    write_atomic(&set.path().join("converge.html"), html.as_bytes())?;
+    set.commit()
+}

@@ -176,10 +176,23 @@ pub struct Ensemble {
 /// Most names a "known names" message lists: a drop summary has 20 metrics, a grid's trace may
 /// have thousands of columns.
 const MAX_KNOWN: usize = 40;
+/// And at most this many characters of them.
+const MAX_KNOWN_CHARS: usize = 360;
 
 fn known(names: &[String]) -> String {
-    let mut out: Vec<String> = names.iter().take(MAX_KNOWN).map(|n| shown(n)).collect();
-    if names.len() > MAX_KNOWN {
+    // Bounded in characters too, so that the whole message stays one short line whatever the
+    // names' lengths (a scene's column names come from its bodies).
+    let mut out: Vec<String> = Vec::new();
+    let mut len = 0;
+    for n in names.iter().take(MAX_KNOWN) {
+        let s = shown(n);
+        if len + s.len() > MAX_KNOWN_CHARS {
+            break;
+        }
+        len += s.len() + 2;
+        out.push(s);
+    }
+    if out.len() < names.len() {
         out.push(format!("… ({} in all)", names.len()));
     }
     out.join(", ")

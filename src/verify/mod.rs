@@ -13,76 +13,19 @@ mod stats;
 pub use check::{check, order, seed_means, Check, CheckSource, Detail, Differences};
 pub use stats::student_quantile;
 
-use crate::analytic::drop::{stack_e0, DropSolution};
+use crate::analytic::{drop_params, metrics as analytic_metrics};
 use crate::cases;
 use crate::engine::{EngineId, External};
 use crate::error::Result;
 use crate::reference::{live_or_stored, Source};
-use crate::run::{self, drop_params, Engine, RunOptions};
+use crate::run::{self, Engine, RunOptions};
 use crate::scene::tolerance::{Criterion, Tolerance};
-use crate::scene::{ResolvedSummary, Setup};
+use crate::scene::Setup;
 use crate::summary::Summary;
 use crate::trace::Trace;
 use rayon::prelude::*;
 use std::collections::BTreeMap;
 use std::path::Path;
-
-/// Exact metric values for a scene, where physics gives them.
-pub fn analytic_metrics(setup: &Setup) -> Option<BTreeMap<String, f64>> {
-    if let Some(m) = crate::analytic::hertz::metrics(setup) {
-        return Some(m);
-    }
-    if let Ok(p) = drop_params(setup) {
-        let sol = DropSolution::solve(p, setup.steps as f64 * setup.dt).ok()?;
-        return Some(sol.metrics());
-    }
-    if let Some(ResolvedSummary::Impact { a, b }) = &setup.summary {
-        let (a, b) = (setup.sphere_by_name(a)?, setup.sphere_by_name(b)?);
-        let rule = setup.rule(setup.spheres[a].material, setup.spheres[b].material)?;
-        // Gross sliding: the slider holds |f_t| = μ·f_n at every step.
-        let mu = rule.tangential?.mu;
-        return Some(BTreeMap::from([("impulse_ratio".to_string(), mu)]));
-    }
-    if let Some(ResolvedSummary::Rolling { body, plane }) = &setup.summary {
-        return rolling_constant_torque(setup, body, plane);
-    }
-    if let Some(ResolvedSummary::Stack { .. }) = &setup.summary {
-        let g = -setup.gravity.z;
-        let m: Vec<f64> = setup.spheres.iter().map(|s| s.mass).collect();
-        let z: Vec<f64> = setup.spheres.iter().map(|s| s.position.z).collect();
-        return Some(BTreeMap::from([("e0".to_string(), stack_e0(&m, &z, g))]));
-    }
-    None
-}
-
-/// A sphere rolling on a plane at its static overlap δs, the rolling moment at its cap
-/// μ_r·R·m·g throughout: rolling without slip about the contact point at r_c from the centre
-/// (R − δs/2, or R − δs with that torque-arm convention),
-/// a = −μ_r·R·m·g·r_c/(I + m·r_c²), and it stops at T = v0/|a|.
-fn rolling_constant_torque(
-    setup: &Setup,
-    body: &str,
-    plane: &str,
-) -> Option<BTreeMap<String, f64>> {
-    let s = &setup.spheres[setup.sphere_by_name(body)?];
-    let p = setup.planes.iter().find(|p| p.name == plane)?;
-    let rule = setup.rule(s.material, p.material)?;
-    let mu_r = rule.rolling?.mu_r;
-    let g = -setup.gravity.dot(&p.normal);
-    let (m, r) = (s.mass, s.radius);
-    let ds = m * g / rule.kn;
-    let rc = match setup.conventions.wall_torque_arm {
-        crate::scene::WallTorqueArm::RMinusHalfDelta => r - 0.5 * ds,
-        crate::scene::WallTorqueArm::RMinusDelta => r - ds,
-    };
-    let a = -mu_r * r * m * g * rc / (s.inertia() + m * rc * rc);
-    let v0 = s.velocity.x;
-    Some(BTreeMap::from([
-        ("deceleration".to_string(), a),
-        ("stop_time".to_string(), -v0 / a),
-        ("stop_time_trend".to_string(), -v0 / a),
-    ]))
-}
 
 /// One engine's results for a case, and where they came from.
 #[derive(Debug, Clone)]

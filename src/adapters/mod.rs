@@ -419,21 +419,6 @@ pub(crate) fn failure_text(f: &process::Failure) -> String {
     }
 }
 
-/// Hertz rules are not mapped onto an engine yet (issue 19): refused, never run as the linear
-/// stand-in that the rule also carries.
-pub(crate) fn refuse_hertz(setup: &Setup, engine: &str) -> Result<()> {
-    if setup.rules.iter().any(|r| r.hertz.is_some()) {
-        return Err(Error::Unsupported {
-            engine: engine.into(),
-            case: setup.name.clone(),
-            why: "a Hertz rule (normal = { model = \"hertz\" }): its mapping onto this engine \
-                  is not written yet; the core and the analytic reference run it (docs/hertz.md)"
-                .into(),
-        });
-    }
-    Ok(())
-}
-
 /// The generated files of a scene for an external engine.
 pub fn generate(setup: &Setup, engine: crate::engine::Engine) -> Result<Generated> {
     use crate::engine::Engine;

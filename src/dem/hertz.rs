@@ -46,6 +46,10 @@ pub enum DampingSource {
     },
     /// `{ model = "beta", betan, betas }`.
     Beta,
+    /// `{ model = "restitution", e, rule = "yade-thornton" }`: YADE's `en`.
+    YadeRestitution {
+        e: f64,
+    },
 }
 
 /// The bounds a Hertz rule is linearised at, for the stable step and the guards: the impact
@@ -108,6 +112,23 @@ pub fn mix_elastic(a: (f64, f64), b: Option<(f64, f64)>) -> (f64, f64) {
 pub fn liggghts_zeta(e: f64) -> f64 {
     let l = e.ln();
     -(5.0f64 / 6.0).sqrt() * l / (l * l + std::f64::consts::PI.powi(2)).sqrt()
+}
+
+/// YADE's damping ratio for a restitution coefficient e (its Ip2 `en`): Thornton, Cummins &
+/// Cleary (2013), Powder Technology 233:30–46, Eqs. (B6)–(B7) with the fit's coefficients of
+/// their Table 2, α(e) = Σ h_i·e^i and β = √(1/(1 − (1+e)²·e^α) − 1), fitted for a Hertz contact
+/// whose dashpot c = 2β√(m*·S_n) is clamped so that f_n ≥ 0. β(1) = 0.
+pub fn thornton_beta(e: f64) -> f64 {
+    const H: [f64; 10] = [
+        -6.918798, -16.41105, 146.8049, -796.4559, 2928.711, -7206.864, 11494.29, -11342.18,
+        6276.757, -1489.915,
+    ];
+    if e == 1.0 {
+        return 0.0;
+    }
+    // Horner from the highest power, as the fit is usually written: e·(h1 + e·(h2 + …)).
+    let alpha = e * H.iter().rev().fold(0.0, |acc, h| h + e * acc);
+    (1.0 / (1.0 - (1.0 + e).powi(2) * alpha.exp()) - 1.0).sqrt()
 }
 
 /// The largest overlap an elastic impact at relative normal speed v reaches, from
@@ -296,6 +317,14 @@ mod tests {
         let (e, g) = mix_elastic(glass, None);
         assert!((e / (48e9 / 0.96) - 1.0).abs() < 1e-15, "{e}");
         assert!((g / (shear / 1.8) - 1.0).abs() < 1e-15, "{g}");
+    }
+
+    /// YADE 2023.02a printed betan = 0.2330248577 for en = 0.5 (docs/chung-ooi.md §8).
+    #[test]
+    fn thornton_ratio_of_a_half() {
+        let b = thornton_beta(0.5);
+        assert!((b - 0.233_024_857_7).abs() < 1e-10, "{b}");
+        assert_eq!(thornton_beta(1.0), 0.0);
     }
 
     /// β(e = 0.5) = ln 0.5/√(ln²0.5 + π²) = −0.21545 (docs/chung-ooi.md §8), ζ = √(5/6)·|β|.

@@ -12,7 +12,9 @@ use super::format::{
 };
 use super::text::{shown, Num};
 use super::validate::{Checker, Material, Plane, Sphere};
-use crate::dem::hertz::{liggghts_zeta, max_overlap, mix_elastic, DampingSource, Hertz};
+use crate::dem::hertz::{
+    liggghts_zeta, max_overlap, mix_elastic, thornton_beta, DampingSource, Hertz,
+};
 use crate::dem::model::{ContactRule, Damping};
 use crate::error::SceneError;
 use nalgebra::Vector3;
@@ -106,7 +108,14 @@ pub(super) fn rule(
     };
     let source = match r.damping {
         DampingSpec::None => DampingSource::None,
-        DampingSpec::Restitution { e, .. } => DampingSource::LiggghtsRestitution { e },
+        DampingSpec::Restitution {
+            e,
+            rule: RestitutionRule::Liggghts,
+        } => DampingSource::LiggghtsRestitution { e },
+        DampingSpec::Restitution {
+            e,
+            rule: RestitutionRule::YadeThornton,
+        } => DampingSource::YadeRestitution { e },
         _ => DampingSource::Beta,
     };
     let (zeta_n, zeta_t) =
@@ -127,12 +136,10 @@ pub(super) fn rule(
                         let z = liggghts_zeta(e);
                         (z, z)
                     }
-                    RestitutionRule::YadeThornton => return Err(c.err(
-                        format!("{p}.damping.rule"),
-                        "`yade-thornton` (Thornton et al. 2013, Eq. B6) is not in the core yet; \
-                         give YADE's ratios as `damping = { model = \"beta\", betan, betas }`, or \
-                         rule = \"liggghts\"",
-                    )),
+                    RestitutionRule::YadeThornton => {
+                        let b = thornton_beta(e);
+                        (ratio("e", b)?, b)
+                    }
                 }
             }
             DampingSpec::Beta { betan, betas } => {

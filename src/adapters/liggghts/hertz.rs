@@ -72,6 +72,15 @@ fn supported(setup: &Setup) -> Result<()> {
                     ),
                 ))
             }
+            DampingSource::YadeRestitution { .. } => {
+                return Err(unsupported(
+                    setup,
+                    format!(
+                        "contacts[{i}]: YADE's `en` (Thornton's fit); LIGGGHTS maps a \
+                         restitution coefficient its own way (rule = \"liggghts\")"
+                    ),
+                ))
+            }
             DampingSource::Beta => {
                 return Err(unsupported(
                     setup,

@@ -20,6 +20,8 @@ use crate::scene::{
 use crate::trace::Trace;
 use std::path::{Path, PathBuf};
 
+mod hertz;
+
 pub const ENGINE: &str = "yade";
 
 const PRELUDE: &str = include_str!("prelude.py");
@@ -587,6 +589,9 @@ pub fn generate_for(setup: &Setup, contacts: bool) -> Result<Generated> {
             .expect("both script bodies start their run with O.run(NSTEPS + 1, True)");
         script.insert_str(at, CONTACT_RECORDER);
         script.push_str(CONTACT_WRITER);
+        if hertz::any(setup) {
+            hertz::contact_recorder(script);
+        }
     }
     Ok(g)
 }
@@ -617,6 +622,8 @@ struct Plan<'a> {
     rolling: bool,
     mats: Vec<MaterialValues>,
     cohfrict: Option<CohFrictValues>,
+    /// The Hertz rules' values: the script runs YADE's Mindlin law.
+    mindlin: Option<hertz::Mindlin>,
     has_damping: bool,
     has_tangential: bool,
     declared: Vec<String>,
@@ -641,7 +648,6 @@ fn maps_to_cohfrict(setup: &Setup) -> bool {
 }
 
 fn plan(setup: &Setup) -> Result<Plan<'_>> {
-    super::refuse_hertz(setup, ENGINE)?;
     let names: Vec<String> = setup.materials.iter().map(|m| m.name.clone()).collect();
     let staged = !setup.stages.is_empty();
     let pairs = touching_pairs(setup);
@@ -649,7 +655,13 @@ fn plan(setup: &Setup) -> Result<Plan<'_>> {
         check_staged(setup, &names, &pairs)?;
     }
     let rolling = maps_to_cohfrict(setup);
-    let mut declared = check_pairs(setup, &names, &pairs, rolling)?;
+    let mut declared = Vec::new();
+    let mindlin = if hertz::any(setup) {
+        Some(hertz::plan(setup, &names, &pairs, &mut declared)?)
+    } else {
+        declared = check_pairs(setup, &names, &pairs, rolling)?;
+        None
+    };
     for p in &setup.planes {
         if axis_of(&p.normal).is_none() {
             return Err(unsupported(
@@ -662,7 +674,13 @@ fn plan(setup: &Setup) -> Result<Plan<'_>> {
             ));
         }
     }
-    let (mats, cohfrict) = material_values(setup, &mut declared, &pairs, &names, rolling)?;
+    let (mats, cohfrict, mindlin) = match mindlin {
+        Some((m, mats)) => (mats, None, Some(m)),
+        None => {
+            let (mats, c) = material_values(setup, &mut declared, &pairs, &names, rolling)?;
+            (mats, c, None)
+        }
+    };
     let has_damping = pairs.iter().any(|p| p.2.damping != Damping::None);
     let has_tangential = pairs.iter().any(|p| p.2.tangential.is_some());
     let packing = half_step_packing(setup)?;
@@ -673,9 +691,14 @@ fn plan(setup: &Setup) -> Result<Plan<'_>> {
         .collect();
 
     // Planes: Box bodies (arm R − δ/2) or Wall bodies (arm R − δ), as the convention asks; a
-    // staged specimen's walls are frictionless Walls (the arm never acts).
+    // staged specimen's walls are frictionless Walls (the arm never acts). A Hertz scene with
+    // frictionless planes gets Walls too: a Box's δ comes from its centre, BOX_HALF away, and
+    // carries that coordinate's round-off (measured 2e-16 m of δ = 5e-5 m on chung-ooi-2, 7e-12
+    // of the force), a Wall's from its own plane.
+    let frictionless_planes = pairs.iter().all(|p| !p.4 || p.2.tangential.is_none());
     let plane_kind = match setup.conventions.wall_torque_arm {
         _ if staged => "wall",
+        _ if mindlin.is_some() && frictionless_planes => "wall",
         WallTorqueArm::RMinusHalfDelta => "box",
         WallTorqueArm::RMinusDelta => "wall",
     };
@@ -699,6 +722,7 @@ fn plan(setup: &Setup) -> Result<Plan<'_>> {
         rolling,
         mats,
         cohfrict,
+        mindlin,
         has_damping,
         has_tangential,
         declared,
@@ -1030,7 +1054,19 @@ fn render_header(plan: &Plan, s: &mut String) {
     );
     line(s, "#");
     line(s, "# What maps to what:");
-    if plan.rolling {
+    if plan.mindlin.is_some() {
+        for t in [
+            "#   contact law      FrictMat + Ip2_FrictMat_FrictMat_MindlinPhys + Law2_ScGeom_MindlinPhys_Mindlin:",
+            "#                    f_n = kno·δ^(3/2) − c_n·v_n clamped at f_n ≥ 0, kno = 4/3·E*·√R*; shear",
+            "#                    force incremental, Δf_s = −kso·√δ·v_s·dt, capped at tan(frictionAngle)·|f_n|,",
+            "#                    dashpot c_s·v_s only while it sticks; c = 2β·√(m̄·k) of the tangent",
+            "#                    stiffnesses 3/2·kno·√δ and kso·√δ (the core's mindlin_spring = incremental)",
+            "#   materials        young and poisson as the scene gives them (YADE mixes E*, Mindlin's G* and",
+            "#                    R* per pair as the core does); frictionAngle the minimum of the two",
+        ] {
+            line(s, t);
+        }
+    } else if plan.rolling {
         for t in [
             "#   contact law      CohFrictMat + Ip2_CohFrictMat_CohFrictMat_CohFrictPhys (no cohesion) +",
             "#                    Law2_ScGeom6D_CohFrictPhys_CohesionMoment(always_use_moment_law=True,",
@@ -1197,6 +1233,10 @@ fn render_scene(plan: &Plan, s: &mut String) {
 fn render_materials(plan: &Plan, s: &mut String) {
     let r = real;
     let names = &plan.names;
+    if let Some(m) = &plan.mindlin {
+        hertz::render_materials(m, &plan.setup.rules, &plan.mats, names, s);
+        return;
+    }
     line(s, "# Per-material values (series halves of the rules):");
     for (a, b, rule, m, wall) in &plan.pairs {
         let c = match rule.damping {
@@ -1290,6 +1330,8 @@ fn render_body(plan: &Plan, s: &mut String) {
             s.push_str(STAGED_RUN);
             s.push_str(run);
         }
+    } else if plan.mindlin.is_some() {
+        s.push_str(&hertz::body(BODY));
     } else {
         s.push_str(BODY);
     }

@@ -182,6 +182,36 @@ pub const CANONICAL: &[Case] = &[
         text: include_str!("../cases/chung-ooi-4-alumina.toml"),
         full: false,
     },
+    Case {
+        name: "chung-ooi-3-alumina-e02-yade",
+        file: "cases/chung-ooi-3-alumina-e02-yade.toml",
+        text: include_str!("../cases/chung-ooi-3-alumina-e02-yade.toml"),
+        full: false,
+    },
+    Case {
+        name: "chung-ooi-3-alumina-e04-yade",
+        file: "cases/chung-ooi-3-alumina-e04-yade.toml",
+        text: include_str!("../cases/chung-ooi-3-alumina-e04-yade.toml"),
+        full: false,
+    },
+    Case {
+        name: "chung-ooi-3-alumina-e06-yade",
+        file: "cases/chung-ooi-3-alumina-e06-yade.toml",
+        text: include_str!("../cases/chung-ooi-3-alumina-e06-yade.toml"),
+        full: false,
+    },
+    Case {
+        name: "chung-ooi-3-alumina-e08-yade",
+        file: "cases/chung-ooi-3-alumina-e08-yade.toml",
+        text: include_str!("../cases/chung-ooi-3-alumina-e08-yade.toml"),
+        full: false,
+    },
+    Case {
+        name: "chung-ooi-4-alumina-yade",
+        file: "cases/chung-ooi-4-alumina-yade.toml",
+        text: include_str!("../cases/chung-ooi-4-alumina-yade.toml"),
+        full: false,
+    },
 ];
 
 /// The cases a plain `verify` runs, or with `full` every one.

@@ -325,7 +325,12 @@ fn the_deck_says_limit_force_on_unless_the_scene_disables_the_clamp() {
     };
     for c in cases::CANONICAL {
         let setup = cases::load(c.name).unwrap();
-        let g = liggghts::generate(&setup).unwrap();
+        let g = match liggghts::generate(&setup) {
+            Ok(g) => g,
+            // The `…-yade` Hertz cases: YADE's `en`, which LIGGGHTS does not take.
+            Err(crossdem::Error::Unsupported { .. }) if c.name.ends_with("-yade") => continue,
+            Err(e) => panic!("{}: {e}", c.name),
+        };
         if setup.rules.iter().any(|r| r.hertz.is_some()) {
             // Hertz decks (issue 19): LIGGGHTS' own damping from e, the tensile tail where the
             // scene allows it (Chung & Ooi's test 3 needs it to return e).

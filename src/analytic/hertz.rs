@@ -6,7 +6,8 @@
 //! 2·(δ_max/v)·(2/5)·B(2/5, 1/2) ≈ 2.9432·δ_max/v (Chung & Ooi quote 2.87·(m*²/(R*E*²v))^{1/5},
 //! the same number). With a dashpot c_n = c·δ^{1/4} there is none, so the one-degree-of-freedom
 //! equation m*·δ̈ = −k·δ^{3/2} − c·δ^{1/4}·δ̇ (clamped at f ≥ 0 under `no_tension`) is integrated
-//! by RK4 at 1/200,000 of the elastic duration: its error, O(h⁴) per unit time away from δ = 0
+//! by RK4 at 1/200,000 of the elastic duration (under the clamp the contact ends where the force
+//! does, while δ > 0, as the summaries time it): its error, O(h⁴) per unit time away from δ = 0
 //! and O(h^{5/4}) at the ends where δ^{1/4} is not smooth, is below 1e-9 of every metric (the
 //! elastic case run through it agrees with the closed form to 3e-11, test below).
 
@@ -37,9 +38,12 @@ pub fn impact(e_star: f64, r: f64, m: f64, v: f64, c: f64, no_tension: bool) -> 
             restitution: 1.0,
         };
     }
-    let force = |x: f64, u: f64| {
+    let unclamped = |x: f64, u: f64| {
         let x = x.max(0.0);
-        let f = k * x * x.sqrt() + c * x.sqrt().sqrt() * u;
+        k * x * x.sqrt() + c * x.sqrt().sqrt() * u
+    };
+    let force = |x: f64, u: f64| {
+        let f = unclamped(x, u);
         if no_tension {
             f.max(0.0)
         } else {
@@ -57,6 +61,19 @@ pub fn impact(e_star: f64, r: f64, m: f64, v: f64, c: f64, no_tension: bool) -> 
         let (k4x, k4u) = rhs(x + h * k3x, u + h * k3u);
         let xn = x + h / 6.0 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x);
         let un = u + h / 6.0 * (k1u + 2.0 * k2u + 2.0 * k3u + k4u);
+        let (f0, f1) = (unclamped(x, u), unclamped(xn, un));
+        if no_tension && t > 0.0 && f0 > 0.0 && f1 <= 0.0 {
+            // The clamp takes over on the way out: from here no force acts, the sphere leaves
+            // at this speed, and the contact's force (which the summaries time) has ended while
+            // δ > 0. The end is placed by linear interpolation of the force within the step.
+            let s = f0 / (f0 - f1);
+            return Impact {
+                max_overlap: x_max,
+                peak_force: f_max,
+                contact_duration: t + s * h,
+                restitution: -(u + s * (un - u)) / v,
+            };
+        }
         if xn <= 0.0 {
             // The last step crosses δ = 0: the cubic Hermite interpolant's root, by bisection.
             let (x0, u0, x1, u1) = (x, u, xn, un);

@@ -742,8 +742,8 @@ fn max_rel(a: &Trace, b: &Trace, upto: usize) -> f64 {
 /// `switch(a, b)`: set `a` with one option taken from set `b`.
 type Switch = fn(&Set, &Set) -> Set;
 
-/// Each option: its name, and how to switch it alone. The five conventions, then the clamp.
-fn options() -> [(&'static str, Switch); 6] {
+/// Each option: its name, and how to switch it alone. The six conventions, then the clamp.
+fn options() -> [(&'static str, Switch); 7] {
     fn conv(a: &Set, c: Conventions) -> Set {
         Set {
             conventions: c,
@@ -792,6 +792,16 @@ fn options() -> [(&'static str, Switch); 6] {
                 a,
                 Conventions {
                     wall_rolling_spin: b.conventions.wall_rolling_spin,
+                    ..a.conventions
+                },
+            )
+        }),
+        // A Hertz–Mindlin spring's convention (issue 19); a linear scene never sees it act.
+        ("mindlin_spring", |a, b| {
+            conv(
+                a,
+                Conventions {
+                    mindlin_spring: b.conventions.mindlin_spring,
                     ..a.conventions
                 },
             )
@@ -1268,6 +1278,10 @@ fn explain(
     let differing: Vec<_> = options()
         .into_iter()
         .filter(|(name, _)| spelled(&ca, name) != spelled(&cb, name))
+        // Only a Hertz–Mindlin spring has a mindlin_spring to switch.
+        .filter(|(name, _)| {
+            *name != "mindlin_spring" || prepared.rules.iter().any(|r| r.hertz.is_some())
+        })
         .collect();
     let _ = writeln!(
         r,

@@ -791,6 +791,7 @@ fn options() -> [(&'static str, Switch); 8] {
                 },
             )
         }),
+        // A Hertz–Mindlin spring's convention (issue 19); a linear scene never sees it act.
         ("mindlin_spring", |a, b| {
             conv(
                 a,
@@ -1281,6 +1282,10 @@ fn explain(
     let differing: Vec<_> = options()
         .into_iter()
         .filter(|(name, _)| spelled(&ca, name) != spelled(&cb, name))
+        // Only a Hertz–Mindlin spring has a mindlin_spring to switch.
+        .filter(|(name, _)| {
+            *name != "mindlin_spring" || prepared.rules.iter().any(|r| r.hertz.is_some())
+        })
         .collect();
     let _ = writeln!(
         r,

@@ -136,6 +136,9 @@ fn check_prints_the_modes_and_warns_within_the_margin() {
         Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/drop-damped.toml"),
     )
     .unwrap();
+    // Without its tolerances: over 0.5 s there is no second bounce, and `check` refuses a
+    // comparison with the exact solution on a metric it does not give (restitution_2).
+    let case = case[..case.find("\n[[tolerances]]").unwrap()].to_string();
     let write = |name: &str, time: &str| {
         let p = dir.path().join(name);
         std::fs::write(

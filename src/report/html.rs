@@ -7,25 +7,8 @@ use crate::engine::EngineId;
 use crate::verify::{CaseResult, Check, Obtained, VerifyReport};
 use std::fmt::Write;
 
-/// Text safe in HTML content and in a quoted attribute; control characters (other than line
-/// breaks and tabs) replaced by U+FFFD.
-pub fn esc(s: &str) -> String {
-    let mut out = String::with_capacity(s.len());
-    for ch in s.chars() {
-        match ch {
-            '&' => out.push_str("&amp;"),
-            '<' => out.push_str("&lt;"),
-            '>' => out.push_str("&gt;"),
-            '"' => out.push_str("&quot;"),
-            '\'' => out.push_str("&#39;"),
-            '\n' | '\t' => out.push(ch),
-            // Terminal escape codes from an engine's stderr.
-            c if c.is_control() => out.push('\u{FFFD}'),
-            c => out.push(c),
-        }
-    }
-    out
-}
+// The page and its SVGs share one escaping: `plot` owns it, beneath both.
+pub use super::plot::esc;
 
 const CSS: &str = r#"
 *{box-sizing:border-box}

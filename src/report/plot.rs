@@ -11,6 +11,26 @@
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
+/// Text safe in HTML content and in a quoted attribute; control characters (other than line
+/// breaks and tabs) replaced by U+FFFD.
+pub fn esc(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    for ch in s.chars() {
+        match ch {
+            '&' => out.push_str("&amp;"),
+            '<' => out.push_str("&lt;"),
+            '>' => out.push_str("&gt;"),
+            '"' => out.push_str("&quot;"),
+            '\'' => out.push_str("&#39;"),
+            '\n' | '\t' => out.push(ch),
+            // Terminal escape codes from an engine's stderr.
+            c if c.is_control() => out.push('\u{FFFD}'),
+            c => out.push(c),
+        }
+    }
+    out
+}
+
 /// Points kept per plotted series.
 pub const MAX_POINTS: usize = 1200;
 
@@ -173,7 +193,7 @@ fn svg_or_message(draw: impl FnOnce(&mut String) -> PlotResult) -> String {
         Ok(()) => svg,
         Err(e) => format!(
             "<p class=\"plot-error\">plot failed: {}</p>",
-            super::html::esc(&e.to_string())
+            esc(&e.to_string())
         ),
     }
 }

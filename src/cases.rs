@@ -161,6 +161,17 @@ pub fn find(name: &str) -> Option<&'static Case> {
     CANONICAL.iter().chain(BENCHMARKS).find(|c| c.name == name)
 }
 
+/// Where a shipped case's side files (its packing) are found: the checkout's `cases/` when run
+/// from one, else the crate's own, so that `crossdem run biaxial-small` works from any directory.
+fn case_path(c: &Case) -> PathBuf {
+    let here = Path::new(c.file);
+    if here.exists() {
+        here.to_path_buf()
+    } else {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join(c.file)
+    }
+}
+
 /// A canonical case by name, or any path to a `.toml` scene.
 pub fn load(name_or_path: &str) -> Result<Setup> {
     load_with(name_or_path, &crate::resources::Limits::default())
@@ -169,7 +180,7 @@ pub fn load(name_or_path: &str) -> Result<Setup> {
 /// [`load`] with the limits a run is held to (`--max-memory`, `--max-disk`).
 pub fn load_with(name_or_path: &str, limits: &crate::resources::Limits) -> Result<Setup> {
     if let Some(c) = find(name_or_path) {
-        return Ok(scene::parse_with(c.text, Path::new(c.file), limits)?);
+        return Ok(scene::parse_with(c.text, &case_path(c), limits)?);
     }
     let path = PathBuf::from(name_or_path);
     if path.extension().is_some_and(|e| e == "toml") || path.exists() {

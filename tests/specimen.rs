@@ -166,30 +166,65 @@ fn the_scaled_biaxial_specimen_consolidates_peaks_softens_and_dilates() {
     assert!(m("love_weber_dev_consolidated") < 1e-3);
 }
 
-/// A stage's friction (issue 18): consolidating with μ = 0 between the grains, then shearing
-/// with the rule's μ = 0.75 restored, the practitioner's way to a denser specimen. While μ = 0
-/// no tangential spring holds anything (its energy is exactly zero: the Coulomb cap is zero);
-/// once the next stage restores μ the springs load again; and the specimen starts shearing
-/// denser than one consolidated with friction (measured: e = 1.355 against 1.423).
+/// A stage's friction (issue 18): the biaxial specimen's preparation (cases/prep/), run with the
+/// rule's μ = 0.75 and its consolidation stage setting μ = 0, is the committed preparation (the
+/// rule's own μ = 0) bit for bit, so a stage's μ is exactly that rule's; a stage after it has the
+/// rule's μ again and its tangential springs load.
 #[test]
-fn a_stage_without_friction_consolidates_denser_and_the_next_restores_it() {
-    let base = crossdem::cases::load("biaxial-small").unwrap();
-    let mut f = {
-        let c = crossdem::cases::find("biaxial-small").unwrap();
-        scene::parse_file(c.text, Path::new(c.file)).unwrap()
-    };
+fn a_stage_without_friction_is_the_frictionless_rule_and_the_next_restores_it() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/prep/biaxial-small-prep.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let plain = scene::parse_file(&text, &path).unwrap();
+    let mut f = plain.clone();
+    match &mut f.contacts[0].tangential {
+        scene::format::TangentialSpec::Spring { mu, .. } => {
+            assert_eq!(*mu, 0.0, "the preparation is frictionless");
+            *mu = 0.75;
+        }
+        other => panic!("grain–grain has a tangential spring, got {other:?}"),
+    }
     f.stages[0].contacts = vec![scene::format::StageContactSpec {
         between: ["grain".into(), "grain".into()],
         mu: 0.0,
     }];
-    let frictionless = scene::validate(f.clone(), Path::new("mu0.toml")).unwrap();
-    let start_of_shearing = |s: &scene::Setup| {
-        let (t, _) = run_core(s, &RunOptions::default()).unwrap();
-        let stage = t.get("stage").unwrap().to_vec();
-        let k = stage.iter().position(|&x| x >= 1.0).unwrap();
-        (t, stage, k)
+    let mut next = f.stages[0].clone();
+    next.name = "friction".into();
+    next.contacts.clear();
+    // A stage with no condition ends at its first check: a strain it cannot reach in 0.5 s
+    // keeps it going for that long.
+    next.until = scene::format::UntilSpec {
+        stress_tolerance: None,
+        mean_speed_below: None,
+        axial_strain: Some(0.5),
+        max_time: 0.5,
     };
-    let (t, stage, k) = start_of_shearing(&frictionless);
+    f.stages.push(next);
+    let frictionless = scene::validate(f.clone(), Path::new("mu0.toml")).unwrap();
+    let (t, _) = run_core(&frictionless, &RunOptions::default()).unwrap();
+    let (tp, _) = run_core(
+        &scene::validate(plain, &path).unwrap(),
+        &RunOptions::default(),
+    )
+    .unwrap();
+    let stage = t.get("stage").unwrap().to_vec();
+    let k = stage.iter().position(|&x| x >= 1.0).unwrap();
+    for column in [
+        "void_ratio",
+        "sigma_xx",
+        "sigma_yy",
+        "sigma_zz",
+        "mean_speed",
+        "box_z",
+    ] {
+        let (a, b) = (t.get(column).unwrap(), tp.get(column).unwrap());
+        assert!(
+            a[..k]
+                .iter()
+                .zip(b)
+                .all(|(x, y)| x.to_bits() == y.to_bits()),
+            "{column}: the stage's μ = 0 differs from the rule's"
+        );
+    }
     let el_t = t.get("e_el_tangential").unwrap();
     assert!(
         el_t[..k].iter().all(|&e| e == 0.0),
@@ -200,11 +235,12 @@ fn a_stage_without_friction_consolidates_denser_and_the_next_restores_it() {
         "the next stage restores μ"
     );
     assert!(stage[k..].iter().all(|&x| x >= 1.0));
+    // The committed packing's void ratio (cases/packings/README.md): dense, well below 1.
     let e0 = t.get("void_ratio").unwrap()[k];
-    let (tb, _, kb) = start_of_shearing(&base);
-    let eb = tb.get("void_ratio").unwrap()[kb];
-    eprintln!("void ratio at the start of shearing: μ = 0 consolidation {e0}, μ = 0.75 {eb}");
-    assert!(e0 < eb - 0.03, "{e0} vs {eb}");
+    assert!(
+        e0 < 0.76,
+        "void ratio {e0} at the end of the frictionless consolidation"
+    );
 
     // The engines do not run it yet, and say so.
     for engine in [crossdem::run::Engine::Yade, crossdem::run::Engine::Liggghts] {

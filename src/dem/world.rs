@@ -1061,11 +1061,21 @@ impl World {
             (self.pair_geometry(ai, bi), params, m, Body::Sphere(ai))
         };
         found.new_contact(m, params.kn, ctx.dt, first, Body::Sphere(bi));
+        let mut history = History::new(&params, g.n);
+        // A contact present at t = 0 (a packing's) starts with the elastic energy of its overlap,
+        // which no step gave it: counted as received, or the contact-gain guard takes its release
+        // for a dashpot giving energy. A contact that forms later books the same ½·k_n·δ² in its
+        // first step's trapezoid (f_prev = 0, δ = δ̇·dt).
+        if ctx.work_dt == 0.0 && params.cn.is_some() {
+            let stored = 0.5 * params.kn * g.delta.max(0.0).powi(2);
+            history.work = stored;
+            history.work_in = stored;
+        }
         Contact {
             a,
             b,
             params,
-            history: History::new(&params, g.n),
+            history,
             edge: self.new_edge(ctx),
         }
     }

@@ -20,6 +20,7 @@
 #   trace            a PyRunner between InteractionLoop and NewtonIntegrator records
 #                    synchronous velocities v_n = v_{n−1/2} + a_n·dt/2, the energies and t = iter·dt
 # DECLARED APPROXIMATION: rule `grain`–`grain`: YADE rotates the tangential history with the contact frame; the scene asks for projection (LIGGGHTS'), which agrees to ~1e-9 relative once contact normals turn (docs/engines.md §5)
+# DECLARED APPROXIMATION: contacts exist at t = 0: YADE's first force evaluation sees v(−dt/2), the core's set-up evaluation v(0), so damped, tangential or rolling forces of step 0 differ by O(dt)
 # DECLARED APPROXIMATION: the YADE trace has no contacts, lw_xx, lw_yy, lw_zz, e_pot, e_el_normal, e_el_tangential, e_diss_normal, e_diss_tangential_slip, e_wall_work, e_total column: a staged specimen's script and deck report the wall forces, the specimen's measures and the kinetic energies; not the contact count, the elastic energies or the Love–Weber stress (no per-contact output), nor the dashpots' and the walls' work, which LIGGGHTS-PUBLIC 3.8.0 does not integrate
 
 import sys
@@ -70,15 +71,15 @@ MATERIALS = [  # in the scene's order: packing.csv and PLANES give the index
 FIXED = []  # spheres held in place (dynamic = False)
 PLANE_KIND = 'wall'
 PLANES = [  # name, material index, axis, side the spheres live on, position
-    ('left', 1, 0, 1, real('0.0')),
-    ('right', 1, 0, -1, real('3.0')),
-    ('front', 1, 1, 1, real('0.0')),
-    ('back', 1, 1, -1, real('3.0')),
-    ('bottom', 1, 2, 1, real('0.0')),
-    ('top', 1, 2, -1, real('6.0')),
+    ('left', 1, 0, 1, real('0.535')),
+    ('right', 1, 0, -1, real('2.76')),
+    ('front', 1, 1, 1, real('0.533')),
+    ('back', 1, 1, -1, real('2.772')),
+    ('bottom', 1, 2, 1, real('0.659')),
+    ('top', 1, 2, -1, real('5.975')),
 ]
-CENTRE = (real('1.5'), real('1.5'), real('3.0'))
-BOX_HALF = real('14.0')
+CENTRE = (real('1.38'), real('1.386'), real('2.9875'))
+BOX_HALF = real('13.95')
 TRACK = [  # sphere index, fields
 ]
 HAS_DAMPING = True
@@ -122,7 +123,7 @@ GAIN = real('0.5')
 VMAX = real('1.0')
 SOLID = real('15.104017249061416')  # Σ 4/3·π·r³, m³
 STAGES = [
-    dict(name='consolidation', controls={0: ('stress', real('100000.0')), 1: ('stress', real('100000.0')), 4: ('stress', real('100000.0')), 5: ('stress', real('100000.0'))}, origin=False, tol=real('0.01'), speed=real('0.01'), strain=None, max_steps=100000),
+    dict(name='consolidation', controls={0: ('stress', real('100000.0')), 1: ('stress', real('100000.0')), 2: ('stress', real('100000.0')), 3: ('stress', real('100000.0')), 4: ('stress', real('100000.0')), 5: ('stress', real('100000.0'))}, origin=False, tol=real('0.01'), speed=real('0.001'), strain=None, max_steps=100000),
     dict(name='compression', controls={0: ('stress', real('100000.0')), 1: ('stress', real('100000.0')), 4: ('velocity', real('0.03')), 5: ('velocity', real('0.03'))}, origin=True, tol=None, speed=None, strain=real('0.15'), max_steps=300000),
 ]
 SPECIMEN_COLUMNS = ['sigma_xx', 'sigma_yy', 'sigma_zz', 'stress_ratio', 'eps11', 'box_x', 'box_y', 'box_z', 'void_ratio', 'mean_speed', 'coordination', 'stage', 'e_kin_trans', 'e_kin_rot']

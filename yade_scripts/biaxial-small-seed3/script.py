@@ -20,7 +20,6 @@
 #   trace            a PyRunner between InteractionLoop and NewtonIntegrator records
 #                    synchronous velocities v_n = v_{n−1/2} + a_n·dt/2, the energies and t = iter·dt
 # DECLARED APPROXIMATION: rule `grain`–`grain`: YADE rotates the tangential history with the contact frame; the scene asks for projection (LIGGGHTS'), which agrees to ~1e-9 relative once contact normals turn (docs/engines.md §5)
-# DECLARED APPROXIMATION: contacts exist at t = 0: YADE's first force evaluation sees v(−dt/2), the core's set-up evaluation v(0), so damped, tangential or rolling forces of step 0 differ by O(dt)
 # DECLARED APPROXIMATION: the YADE trace has no contacts, lw_xx, lw_yy, lw_zz, e_pot, e_el_normal, e_el_tangential, e_diss_normal, e_diss_tangential_slip, e_wall_work, e_total column: a staged specimen's script and deck report the wall forces, the specimen's measures and the kinetic energies; not the contact count, the elastic energies or the Love–Weber stress (no per-contact output), nor the dashpots' and the walls' work, which LIGGGHTS-PUBLIC 3.8.0 does not integrate
 
 import sys

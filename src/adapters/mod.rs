@@ -247,6 +247,9 @@ pub struct ContactState {
     /// The tangential spring elongation, m, on the core's convention, where the engine writes
     /// it.
     pub spring: Option<[f64; 3]>,
+    /// The rolling resistance's moment on the second body, N·m, where the engine writes it
+    /// (YADE's `moment_bending`, LIGGGHTS' epsd2 history).
+    pub rolling: Option<[f64; 3]>,
     /// Whether the forces are the ones the step applied (YADE's interactions) or an evaluation
     /// of the contact after the step (LIGGGHTS' `pair/gran/local`, `wall/gran/local`).
     pub applied: bool,
@@ -414,6 +417,21 @@ pub(crate) fn failure_text(f: &process::Failure) -> String {
         process::Failure::Crashed(m) => format!("engine crashed: {m}"),
         process::Failure::TimedOut(d) => format!("engine hung: killed after {} s", d.as_secs_f64()),
     }
+}
+
+/// Hertz rules are not mapped onto an engine yet (issue 19): refused, never run as the linear
+/// stand-in that the rule also carries.
+pub(crate) fn refuse_hertz(setup: &Setup, engine: &str) -> Result<()> {
+    if setup.rules.iter().any(|r| r.hertz.is_some()) {
+        return Err(Error::Unsupported {
+            engine: engine.into(),
+            case: setup.name.clone(),
+            why: "a Hertz rule (normal = { model = \"hertz\" }): its mapping onto this engine \
+                  is not written yet; the core and the analytic reference run it (docs/hertz.md)"
+                .into(),
+        });
+    }
+    Ok(())
 }
 
 /// The generated files of a scene for an external engine.

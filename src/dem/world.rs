@@ -3,7 +3,7 @@
 use super::broad;
 use super::energy::{ContactEnergy, Energy};
 use super::law::{self, Geometry, History, Kick, Kinematics, Response, StepContext};
-use super::model::{reduced_mass, rolling_radius, ContactRule, PairParams};
+use super::model::{reduced_mass, rolling_radius, ContactRule, PairLaw, PairParams};
 use crate::error::{Error, Result};
 use crate::guards::{Body, ContactState};
 use crate::scene::{
@@ -163,6 +163,9 @@ pub struct ContactProbe {
     /// Tangential and rolling spring elongations (m, rad).
     pub spring: V3,
     pub rolling: V3,
+    /// The rolling spring's stored moment on b, k_r·s, N·m (zero without the slot): what YADE's
+    /// `moment_bending` and LIGGGHTS' epsd2 history hold.
+    pub rolling_moment: V3,
 }
 
 /// What the last force evaluation saw, for [`crate::guards::Monitor`]: each a comparison in a
@@ -408,6 +411,7 @@ impl World {
             update_history: w.conventions.history_at_step0 == HistoryAtStep0::Store,
             history: w.conventions.tangential_history,
             rolling_history: w.conventions.rolling_history,
+            mindlin: w.conventions.mindlin_spring,
         };
         w.compute_forces(&ctx, None);
         w.check_finite(w.first_non_finite())?;
@@ -487,6 +491,7 @@ impl World {
             update_history: true,
             history: self.conventions.tangential_history,
             rolling_history: self.conventions.rolling_history,
+            mindlin: self.conventions.mindlin_spring,
         };
         self.compute_forces(&ctx, moved);
         if let Some(before) = force_before {
@@ -1105,28 +1110,40 @@ impl World {
         found: &mut Findings,
     ) -> Contact {
         let (ai, bi) = (a as usize, b as usize);
-        let (g, params, m, first) = if wall {
+        let (g, params, kn, m, first) = if wall {
             let g = self.wall_geometry(ai, bi);
-            let params = self.rule(self.material[bi], self.planes[ai].material).mix(
+            let rule = self.rule(self.material[bi], self.planes[ai].material);
+            let params = rule.contact(
                 reduced_mass(self.mass[bi], None),
                 rolling_radius(self.radius[bi], None),
             );
-            (g, params, self.mass[bi], Body::Plane(ai))
+            (g, params, rule.kn, self.mass[bi], Body::Plane(ai))
         } else {
             let m = self.pair_mass(ai, bi);
-            let params = self
-                .rule(self.material[ai], self.material[bi])
-                .mix(m, rolling_radius(self.radius[ai], Some(self.radius[bi])));
-            (self.pair_geometry(ai, bi), params, m, Body::Sphere(ai))
+            let rule = self.rule(self.material[ai], self.material[bi]);
+            let params = rule.contact(m, rolling_radius(self.radius[ai], Some(self.radius[bi])));
+            (
+                self.pair_geometry(ai, bi),
+                params,
+                rule.kn,
+                m,
+                Body::Sphere(ai),
+            )
         };
-        found.new_contact(m, params.kn, ctx.dt, first, Body::Sphere(bi));
+        // The rule's k_n, not the pair's: a Hertz pair holds a coefficient of δ^{3/2} there.
+        found.new_contact(m, kn, ctx.dt, first, Body::Sphere(bi));
         let mut history = History::new(&params, g.n);
         // A contact present at t = 0 (a packing's) starts with the elastic energy of its overlap,
         // which no step gave it: counted as received, or the contact-gain guard takes its release
-        // for a dashpot giving energy. A contact that forms later books the same ½·k_n·δ² in its
-        // first step's trapezoid (f_prev = 0, δ = δ̇·dt).
+        // for a dashpot giving energy. A contact that forms later books its overlap's energy in
+        // its first step's trapezoid (f_prev = 0, δ = δ̇·dt).
         if ctx.work_dt == 0.0 && params.cn.is_some() {
-            let stored = 0.5 * params.kn * g.delta.max(0.0).powi(2);
+            let d = g.delta.max(0.0);
+            let stored = match params.law {
+                PairLaw::Linear => 0.5 * params.kn * d * d,
+                // ∫ k·δ^{3/2} dδ; params.kn is the pair's Hertz coefficient here.
+                PairLaw::Hertz => 0.4 * params.kn * d * d * d.sqrt(),
+            };
             history.work = stored;
             history.work_in = stored;
         }
@@ -1253,6 +1270,13 @@ impl World {
                 ft,
                 spring,
                 rolling,
+                // The moment the stored spring holds (on a it is −k_r·s, b receives the
+                // opposite): state, as the engines store it, so that a set-up evaluation that
+                // applies its increment without keeping it (LIGGGHTS') shows as kept nothing.
+                rolling_moment: match (c.params.rolling, c.history.rolling.as_deref()) {
+                    (Some(p), Some(r)) => r.s * p.kr,
+                    _ => V3::zeros(),
+                },
             }
         };
         let pairs = self.pairs.iter().zip(&self.pushes).map(|(c, p)| {

@@ -37,6 +37,8 @@ const MAX_LISTED: usize = 8;
 pub struct Material {
     pub name: String,
     pub density: Option<f64>,
+    /// (E, ν) for Hertz rules.
+    pub elastic: Option<(f64, f64)>,
 }
 
 #[derive(Debug, Clone)]
@@ -94,6 +96,12 @@ pub enum ResolvedSummary {
     Impact {
         a: String,
         b: String,
+    },
+    Collision {
+        a: String,
+        b: String,
+        /// The two radii: the overlap is r_a + r_b − |x_b − x_a|.
+        radii: (f64, f64),
     },
     Rolling {
         body: String,
@@ -247,7 +255,7 @@ impl Setup {
 }
 
 /// The summary needs `body` tracked with `fields`.
-fn need_fields(
+pub(super) fn need_fields(
     c: &Checker,
     names: &std::collections::HashMap<String, usize>,
     track: &[Track],
@@ -374,7 +382,7 @@ pub(super) fn validate(
     c.name("name", &f.name)?;
     let gravity = c.vec3("gravity", f.gravity)?;
     let mats = materials(&c, &f)?;
-    let table = contact_rules(&c, &f, &mats)?;
+    let mut table = contact_rules(&c, &f, &mats)?;
     // Spheres: the explicit list, then the packing's, then the grids' (the order of the
     // field paths an overlap error names).
     let mut bodies = Bodies::default();
@@ -385,6 +393,16 @@ pub(super) fn validate(
     let classes = pair_classes(&c, &mats.list, &bodies.spheres, &planes, &table.index)?;
     let guards = guard_thresholds(&c, &f.checks)?;
     check_initial_overlaps(&c, &f, &bodies, &planes)?;
+    super::hertz::finish(
+        &c,
+        &mut table.rules,
+        &table.index,
+        &mats.list,
+        &bodies.spheres,
+        &planes,
+        gravity,
+        f.time.duration,
+    )?;
     // Time: the stable step of every mode, from the rules' lightest pairs and the contacts at
     // t = 0.
     let stability = crate::stability::estimate(&crate::stability::Input {
@@ -509,6 +527,7 @@ fn materials<'f>(c: &Checker, f: &'f SceneFile) -> Result<Materials<'f>, SceneEr
         list.push(Material {
             name: m.name.clone(),
             density: m.density,
+            elastic: super::hertz::elastic(c, i, m)?,
         });
     }
     Ok(Materials { list, index })
@@ -539,7 +558,12 @@ fn contact_rules(c: &Checker, f: &SceneFile, mats: &Materials) -> Result<RuleTab
                 ),
             ));
         }
-        let rule = contact_rule(c, &p, r)?;
+        let rule = match r.normal {
+            NormalSpec::Hertz => {
+                super::hertz::rule(c, &p, r, &mats.list[a], &mats.list[b], f.integrator.scheme)?
+            }
+            NormalSpec::Linear { .. } => contact_rule(c, &p, r)?,
+        };
         index[a][b] = Some(rules.len());
         index[b][a] = Some(rules.len());
         rules.push(rule);
@@ -547,10 +571,12 @@ fn contact_rules(c: &Checker, f: &SceneFile, mats: &Materials) -> Result<RuleTab
     Ok(RuleTable { rules, index })
 }
 
-/// One `[[contacts]]` entry's laws; `p` is its field path.
+/// One linear `[[contacts]]` entry's laws (a Hertz one is `super::hertz::rule`'s); `p` is its
+/// field path.
 fn contact_rule(c: &Checker, p: &str, r: &ContactRuleSpec) -> Result<ContactRule, SceneError> {
     let kn = match r.normal {
         NormalSpec::Linear { kn } => c.positive(&format!("{p}.normal.kn"), kn, "N/m")?,
+        NormalSpec::Hertz => return Err(c.err(format!("{p}.normal"), "a Hertz rule here")),
     };
     let damping = match r.damping {
         DampingSpec::None => Damping::None,
@@ -571,6 +597,13 @@ fn contact_rule(c: &Checker, p: &str, r: &ContactRuleSpec) -> Result<ContactRule
         DampingSpec::Absolute { cn } => Damping::Absolute {
             cn: c.non_negative(&format!("{p}.damping.cn"), cn, "N·s/m")?,
         },
+        DampingSpec::Restitution { .. } | DampingSpec::Beta { .. } => {
+            return Err(super::hertz::hertz_only(
+                c,
+                format!("{p}.damping.model"),
+                "damping from restitution or YADE's β",
+            ))
+        }
     };
     let tangential = match r.tangential {
         TangentialSpec::None => None,
@@ -579,6 +612,13 @@ fn contact_rule(c: &Checker, p: &str, r: &ContactRuleSpec) -> Result<ContactRule
             cs: c.non_negative(&format!("{p}.tangential.cs"), cs, "N·s/m")?,
             mu: c.non_negative(&format!("{p}.tangential.mu"), mu, "")?,
         }),
+        TangentialSpec::Mindlin { .. } => {
+            return Err(super::hertz::hertz_only(
+                c,
+                format!("{p}.tangential.model"),
+                "the Mindlin tangential slot",
+            ))
+        }
     };
     let rolling = match r.rolling {
         RollingSpec::None => None,
@@ -604,6 +644,7 @@ fn contact_rule(c: &Checker, p: &str, r: &ContactRuleSpec) -> Result<ContactRule
         tangential,
         rolling,
         no_tension: r.no_tension,
+        hertz: None,
     })
 }
 
@@ -1307,6 +1348,14 @@ fn summary(
                 b: b.clone(),
             })
         }
+        Some(SummarySpec::Collision { a, b }) => Some(super::hertz::collision(
+            c,
+            names,
+            track,
+            &bodies.spheres,
+            a,
+            b,
+        )?),
         Some(SummarySpec::Rolling { body, plane }) => {
             need_fields(c, names, track, body, &[Field::Vx], "summary.body")?;
             plane_named(plane)?;

@@ -207,15 +207,24 @@ fn obtain(
     };
     match engine {
         EngineId::Crossdem => Ok(core.clone()),
-        // The core as another engine runs live, like the core itself.
-        EngineId::CrossdemAs(e) => run::run_core_as(setup, runner(e), opts)
-            .map(|r| {
-                live(
-                    r,
-                    format!("{} (conventions of {e})", env!("CARGO_PKG_VERSION")),
-                )
-            })
-            .map_err(|e| e.to_string()),
+        // The core as another engine runs live, like the core itself, up to its checks'
+        // horizon; a run cut short has no metrics (its summary's would be of a partial path,
+        // and another case's ensemble must not read them).
+        EngineId::CrossdemAs(e) => {
+            let s = within_horizon(setup, engine);
+            let cut = s.steps < setup.steps;
+            run::run_core_as(&s, runner(e), opts)
+                .map(|(trace, mut summary)| {
+                    if cut {
+                        summary.metrics.clear();
+                    }
+                    live(
+                        (trace, summary),
+                        format!("{} (conventions of {e})", env!("CARGO_PKG_VERSION")),
+                    )
+                })
+                .map_err(|e| e.to_string())
+        }
         EngineId::Analytic => Ok(exact(setup, core)),
         EngineId::External(e) => live_or_stored(setup, runner(e), opts, references)
             .map(|o| Obtained {
@@ -228,6 +237,44 @@ fn obtain(
                 summary: o.summary,
             })
             .map_err(|e| e.to_string()),
+    }
+}
+
+/// The last time a check of `setup` reads of `engine`, if every check naming it compares a
+/// column in a window (and no ensemble names it): the core under another engine's conventions is
+/// there to follow that engine step by step while the trajectories are still the same, which on
+/// a chaotic specimen is the first window only, so its run need not go further. A dense biaxial
+/// case sheared 15 % spends 150,000 steps of which its `crossdem@ENGINE` checks read 1,000.
+fn horizon(setup: &Setup, engine: EngineId) -> Option<f64> {
+    let ensemble = setup.ensemble.iter().flat_map(|en| en.checks.iter());
+    let mut end: Option<f64> = None;
+    for t in setup.tolerances.iter().chain(ensemble) {
+        if !t.engines().any(|e| e == engine) {
+            continue;
+        }
+        match (&t.criterion, t.column()) {
+            (Criterion::Within(_), Some((_, Some((_, t1))))) => {
+                end = Some(end.map_or(t1, |e| e.max(t1)))
+            }
+            _ => return None,
+        }
+    }
+    end
+}
+
+/// `setup` ending at the [`horizon`] of `engine` (the step at or after it), or unchanged.
+fn within_horizon(setup: &Setup, engine: EngineId) -> std::borrow::Cow<'_, Setup> {
+    match horizon(setup, engine) {
+        Some(t1) => {
+            let steps = ((t1 / setup.dt).ceil() as u64).max(1);
+            if steps >= setup.steps {
+                return std::borrow::Cow::Borrowed(setup);
+            }
+            let mut s = setup.clone();
+            s.steps = steps;
+            std::borrow::Cow::Owned(s)
+        }
+        None => std::borrow::Cow::Borrowed(setup),
     }
 }
 

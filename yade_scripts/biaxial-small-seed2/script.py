@@ -289,21 +289,31 @@ def control():
         if state['stage'] >= len(STAGES) or n == NSTEPS:
             O.stopAtIter = n + 1
     controls = STAGES[state['stage']]['controls'] if state['stage'] < len(STAGES) else {}
+    # Every step, so written lean (the servo was a third of the dense specimen's time): the
+    # walls' bodies looked up once, their positions read once per step; the same arithmetic
+    # as stress() and area(), in the same order.
+    pos = [plane_bodies[k].state.pos[plane_axis[k]] for k in range(len(PLANES))]
+    ext = [pos[hi] - pos[lo] for lo, hi in WALLS]
     for k in range(len(PLANES)):
         kind, value = controls.get(k, ('held', 0))
         if kind == 'velocity':
             v = value
         elif kind == 'stress':
-            nc = max(wall_contacts(k), 1)
-            v = GAIN * (value - stress(k)) * area(axis_of(k)) / (RESPONSE[k] * nc)
+            nc = max(sum(1 for i in plane_bodies[k].intrs()
+                         if i.isReal and i.geom.penetrationDepth > 0), 1)
+            a = plane_axis_of[k]
+            area_k = ext[(a + 1) % 3] * ext[(a + 2) % 3]
+            v = GAIN * (value - plane_force(k) / area_k) * area_k / (RESPONSE[k] * nc)
             v = min(max(v, -VMAX), VMAX)
         else:
             v = 0
         vel = Vector3(0, 0, 0)
         vel[plane_axis[k]] = v * plane_sense[k]
-        O.bodies[planes[k]].state.vel = vel
+        plane_bodies[k].state.vel = vel
 
 
+plane_bodies = [O.bodies[i] for i in planes]
+plane_axis_of = [axis_of(k) for k in range(len(PLANES))]
 begin()
 O.run(NSTEPS + 1, True)   # stops early, at the output row where the last stage ends
 

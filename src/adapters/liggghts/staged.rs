@@ -19,7 +19,9 @@
 //!   prints a thermo row at its first step again; the parser keeps the last row per step, which
 //!   carries the stage (and strain origin) that drives the next step, as the core's row does.
 //! * **Every formula is written out in full**: an equal-style variable that reads another `v_`
-//!   variable sees it rounded to %.15g.
+//!   variable sees it rounded to %.15g. Only a `fix ave/time` passes a variable's double on
+//!   exactly: the servo laws go through one (`f_servo`), because LIGGGHTS parses a formula at
+//!   every evaluation and the movers' written-out laws cost half the deck's time.
 
 use super::deck::{Plan, Quantity, Wall};
 use crate::adapters::num;
@@ -84,19 +86,23 @@ impl Expr<'_> {
     fn volume(&self) -> String {
         format!("({}*{}*{})", self.extent(0), self.extent(1), self.extent(2))
     }
-    /// The servo's inward speed: gain·(σ_t − σ)·A/(R·max(n_c, 1)), clamped at ±max_speed.
-    fn servo(&self, plane: usize, target: f64, response: f64) -> String {
+    /// The servo's unclamped inward speed, gain·(σ_t − σ)·A/(R·max(n_c, 1)).
+    fn servo_raw(&self, plane: usize, target: f64, response: f64) -> String {
         let sv = self.setup.servo.as_ref().expect("validated: a servo");
         let k = self.sp.axis_of(plane).expect("specimen wall");
         let n = snap_count(self.wall(plane));
-        let raw = format!(
+        format!(
             "({}*({}-{})*{}/({}*({n}+({n}<1))))",
             num(sv.gain),
             num(target),
             self.stress(plane),
             self.area(k),
             num(response)
-        );
+        )
+    }
+    /// A speed clamped at ±max_speed; `raw` is read three times, so it should be short.
+    fn clamp(&self, raw: &str) -> String {
+        let sv = self.setup.servo.as_ref().expect("validated: a servo");
         let cap = num(sv.max_speed);
         format!("(({raw}>{cap})*{cap}-({raw}<-{cap})*{cap}+(abs({raw})<={cap})*{raw})")
     }
@@ -383,14 +389,23 @@ fn render_motion(x: &Expr, out: &mut String) {
         ($($a:tt)*) => {{ let _ = writeln!(out, $($a)*); }};
     }
 
+    // LIGGGHTS parses an equal-style formula anew at every evaluation, and the movers evaluate
+    // theirs every step: with each servo law written out in full four times (the clamp reads
+    // it thrice) in every stage's term, the parser took about half of the deck's time on the
+    // dense biaxial specimen. So each stage's servo law is one variable, evaluated once per
+    // step by a `fix ave/time 1 1 1` after the snapshot (its f_ values are exact doubles,
+    // unlike a v_ reference), and the movers clamp and select what it stored: the same
+    // operations on the same values as the formula written out.
     line!("# ---- wall motion: each moving plane's velocity along its axis, one formula over all");
-    line!("# stages (the term of the current stage is the one that is not multiplied by 0) ----");
+    line!("# stages (the term of the current stage is the one that is not multiplied by 0); each");
+    line!("# stage's servo law is computed once per step, after the snapshot, into f_servo ----");
     line!("variable        zero equal 0.0");
     let moving: Vec<usize> = (0..setup.planes.len())
         .filter(|&p| setup.stages.iter().any(|st| st.controls[p].is_some()))
         .collect();
+    let mut laws: Vec<String> = Vec::new();
+    let mut speeds: Vec<(usize, Vec<String>)> = Vec::new();
     for &p in &moving {
-        let w = &plan.walls[p];
         let terms: Vec<String> = setup
             .stages
             .iter()
@@ -399,11 +414,40 @@ fn render_motion(x: &Expr, out: &mut String) {
                 // Inward speed along the normal; the mesh moves along its axis by sense·v.
                 let inward = match st.controls[p]? {
                     WallControl::Velocity(v) => num(v),
-                    WallControl::Stress(t) => x.servo(p, t, response[p]),
+                    WallControl::Stress(t) => {
+                        // Stages holding a wall at the same stress share its law.
+                        let law = x.servo_raw(p, t, response[p]);
+                        let j = match laws.iter().position(|l| *l == law) {
+                            Some(j) => j,
+                            None => {
+                                laws.push(law);
+                                laws.len() - 1
+                            }
+                        };
+                        x.clamp(&format!("f_servo[{}]", j + 1))
+                    }
                 };
                 Some(format!("(v_stage=={k})*{inward}"))
             })
             .collect();
+        speeds.push((p, terms));
+    }
+    if !laws.is_empty() {
+        for (j, law) in laws.iter().enumerate() {
+            line!("variable        u{} equal {law}", j + 1);
+        }
+        let mut refs: Vec<String> = (1..=laws.len()).map(|j| format!("v_u{j}")).collect();
+        // One value would make f_servo a scalar; a second keeps it the vector read above.
+        if refs.len() == 1 {
+            refs.push("v_zero".into());
+        }
+        line!(
+            "fix             servo all ave/time 1 1 1 {} mode scalar",
+            refs.join(" ")
+        );
+    }
+    for (p, terms) in &speeds {
+        let w = &plan.walls[*p];
         let sign = if w.sense > 0.0 { "" } else { "-" };
         line!(
             "variable        v{} equal {sign}({})",

@@ -230,6 +230,54 @@ fn staged_scene() -> String {
     concat!(env!("CARGO_MANIFEST_DIR"), "/tests/scenes/staged.toml").to_string()
 }
 
+/// The dense biaxial specimen (issue 18) in a 57-sphere corner: the packing's stored overlaps
+/// spring it apart, contacts open and close again, and LIGGGHTS parts from the core under its
+/// conventions at the first re-formed contact (step 22, sphere8–sphere25, apart over steps
+/// 8–21), by starting it from the spring the pair had when it opened. The full specimen parts
+/// the same way at step 17; this is why its first-window bounds against LIGGGHTS are not
+/// round-off (cases/biaxial-small.toml).
+#[test]
+fn dense_packing_parts_where_liggghts_keeps_a_separated_pairs_spring() {
+    if !common::have("liggghts", "diff biaxial-corner crossdem@liggghts liggghts") {
+        return;
+    }
+    let scene = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/scenes/biaxial-corner.toml"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let (code, text) = diff(
+        &[
+            scene,
+            "crossdem@liggghts",
+            "liggghts",
+            "--rel",
+            "1e-9",
+            "--window",
+            "0,0.01",
+        ],
+        dir.path(),
+    );
+    assert_eq!(code, 1, "{text}");
+    assert!(text.contains("part at step 22 "), "{text}");
+    assert!(
+        text.contains("`sphere8–sphere25` tangential spring parts first, at step 22"),
+        "{text}"
+    );
+    assert!(
+        text.contains("(no contact on either side at step 21)"),
+        "{text}"
+    );
+    assert!(
+        text.contains(
+            "history carried over: liggghts's spring at step 22 is the other side's plus the \
+             spring liggghts had when the earlier `sphere8–sphere25` contact ended (step 7"
+        ),
+        "{text}"
+    );
+    assert!(text.contains("a new finding"), "{text}");
+}
+
 /// The 27-sphere staged specimen (servo-driven walls) through diff, every step over the first
 /// 0.04 s: the core under LIGGGHTS' conventions follows LIGGGHTS to round-off until step 295,
 /// where they part on two spheres at once with no convention option to explain it (the

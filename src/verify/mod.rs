@@ -577,3 +577,27 @@ fn ensemble_checks(report: &mut VerifyReport) {
         report.cases[ci].checks.push(c);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// biaxial-small reads crossdem@liggghts over its first 0.1 s only, so that run stops
+    /// there; rolling-pair reads crossdem@yade over the whole trace, so that one runs in full.
+    #[test]
+    fn the_core_as_an_engine_runs_as_far_as_its_checks_read() {
+        let s = cases::load("biaxial-small").unwrap();
+        let e = EngineId::CrossdemAs(External::Liggghts);
+        assert_eq!(horizon(&s, e), Some(0.1));
+        assert_eq!(within_horizon(&s, e).steps, 1000);
+        assert_eq!(
+            horizon(&s, EngineId::Crossdem),
+            None,
+            "the core's metrics are read"
+        );
+        let r = cases::load("rolling-pair").unwrap();
+        let y = EngineId::CrossdemAs(External::Yade);
+        assert_eq!(horizon(&r, y), None);
+        assert_eq!(within_horizon(&r, y).steps, r.steps);
+    }
+}

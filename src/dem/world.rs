@@ -3,7 +3,7 @@
 use super::broad;
 use super::energy::{ContactEnergy, Energy};
 use super::law::{self, Geometry, History, Kick, Kinematics, Response, StepContext};
-use super::model::{reduced_mass, rolling_radius, ContactRule, PairParams};
+use super::model::{reduced_mass, rolling_radius, ContactRule, PairLaw, PairParams};
 use crate::error::{Error, Result};
 use crate::guards::{Body, ContactState};
 use crate::scene::{
@@ -1138,11 +1138,26 @@ impl World {
         };
         // The rule's k_n, not the pair's: a Hertz pair holds a coefficient of δ^{3/2} there.
         found.new_contact(m, kn, ctx.dt, first, Body::Sphere(bi));
+        let mut history = History::new(&params, g.n);
+        // A contact present at t = 0 (a packing's) starts with the elastic energy of its overlap,
+        // which no step gave it: counted as received, or the contact-gain guard takes its release
+        // for a dashpot giving energy. A contact that forms later books its overlap's energy in
+        // its first step's trapezoid (f_prev = 0, δ = δ̇·dt).
+        if ctx.work_dt == 0.0 && params.cn.is_some() {
+            let d = g.delta.max(0.0);
+            let stored = match params.law {
+                PairLaw::Linear => 0.5 * params.kn * d * d,
+                // ∫ k·δ^{3/2} dδ; params.kn is the pair's Hertz coefficient here.
+                PairLaw::Hertz => 0.4 * params.kn * d * d * d.sqrt(),
+            };
+            history.work = stored;
+            history.work_in = stored;
+        }
         Contact {
             a,
             b,
             params,
-            history: History::new(&params, g.n),
+            history,
             edge: self.new_edge(ctx),
         }
     }

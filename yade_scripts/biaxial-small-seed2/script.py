@@ -70,15 +70,15 @@ MATERIALS = [  # in the scene's order: packing.csv and PLANES give the index
 FIXED = []  # spheres held in place (dynamic = False)
 PLANE_KIND = 'wall'
 PLANES = [  # name, material index, axis, side the spheres live on, position
-    ('left', 1, 0, 1, real('0.0')),
-    ('right', 1, 0, -1, real('3.0')),
-    ('front', 1, 1, 1, real('0.0')),
-    ('back', 1, 1, -1, real('3.0')),
-    ('bottom', 1, 2, 1, real('0.0')),
-    ('top', 1, 2, -1, real('6.0')),
+    ('left', 1, 0, 1, real('0.535')),
+    ('right', 1, 0, -1, real('2.76')),
+    ('front', 1, 1, 1, real('0.533')),
+    ('back', 1, 1, -1, real('2.772')),
+    ('bottom', 1, 2, 1, real('0.659')),
+    ('top', 1, 2, -1, real('5.975')),
 ]
-CENTRE = (real('1.5'), real('1.5'), real('3.0'))
-BOX_HALF = real('14.0')
+CENTRE = (real('1.38'), real('1.386'), real('2.9875'))
+BOX_HALF = real('13.95')
 TRACK = [  # sphere index, fields
 ]
 HAS_DAMPING = True
@@ -122,7 +122,7 @@ GAIN = real('0.5')
 VMAX = real('1.0')
 SOLID = real('15.104017249061416')  # Σ 4/3·π·r³, m³
 STAGES = [
-    dict(name='consolidation', controls={0: ('stress', real('100000.0')), 1: ('stress', real('100000.0')), 4: ('stress', real('100000.0')), 5: ('stress', real('100000.0'))}, origin=False, tol=real('0.01'), speed=real('0.01'), strain=None, max_steps=100000),
+    dict(name='consolidation', controls={0: ('stress', real('100000.0')), 1: ('stress', real('100000.0')), 2: ('stress', real('100000.0')), 3: ('stress', real('100000.0')), 4: ('stress', real('100000.0')), 5: ('stress', real('100000.0'))}, origin=False, tol=real('0.01'), speed=real('0.001'), strain=None, max_steps=100000),
     dict(name='compression', controls={0: ('stress', real('100000.0')), 1: ('stress', real('100000.0')), 4: ('velocity', real('0.03')), 5: ('velocity', real('0.03'))}, origin=True, tol=None, speed=None, strain=real('0.15'), max_steps=300000),
 ]
 SPECIMEN_COLUMNS = ['sigma_xx', 'sigma_yy', 'sigma_zz', 'stress_ratio', 'eps11', 'box_x', 'box_y', 'box_z', 'void_ratio', 'mean_speed', 'coordination', 'stage', 'e_kin_trans', 'e_kin_rot']
@@ -289,21 +289,31 @@ def control():
         if state['stage'] >= len(STAGES) or n == NSTEPS:
             O.stopAtIter = n + 1
     controls = STAGES[state['stage']]['controls'] if state['stage'] < len(STAGES) else {}
+    # Every step, so written lean (the servo was a third of the dense specimen's time): the
+    # walls' bodies looked up once, their positions read once per step; the same arithmetic
+    # as stress() and area(), in the same order.
+    pos = [plane_bodies[k].state.pos[plane_axis[k]] for k in range(len(PLANES))]
+    ext = [pos[hi] - pos[lo] for lo, hi in WALLS]
     for k in range(len(PLANES)):
         kind, value = controls.get(k, ('held', 0))
         if kind == 'velocity':
             v = value
         elif kind == 'stress':
-            nc = max(wall_contacts(k), 1)
-            v = GAIN * (value - stress(k)) * area(axis_of(k)) / (RESPONSE[k] * nc)
+            nc = max(sum(1 for i in plane_bodies[k].intrs()
+                         if i.isReal and i.geom.penetrationDepth > 0), 1)
+            a = plane_axis_of[k]
+            area_k = ext[(a + 1) % 3] * ext[(a + 2) % 3]
+            v = GAIN * (value - plane_force(k) / area_k) * area_k / (RESPONSE[k] * nc)
             v = min(max(v, -VMAX), VMAX)
         else:
             v = 0
         vel = Vector3(0, 0, 0)
         vel[plane_axis[k]] = v * plane_sense[k]
-        O.bodies[planes[k]].state.vel = vel
+        plane_bodies[k].state.vel = vel
 
 
+plane_bodies = [O.bodies[i] for i in planes]
+plane_axis_of = [axis_of(k) for k in range(len(PLANES))]
 begin()
 O.run(NSTEPS + 1, True)   # stops early, at the output row where the last stage ends
 

@@ -9,7 +9,8 @@
 //! the bit. Each rewrite must find its line exactly once, so a change to the linear deck
 //! cannot leave a linear law behind in a Hertz deck.
 
-use super::deck::{self, Plan, Quantity};
+use super::deck;
+use super::plan::{Plan, Quantity};
 use super::ENGINE;
 use crate::adapters::{num, Generated};
 use crate::dem::hertz::DampingSource;

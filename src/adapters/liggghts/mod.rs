@@ -11,6 +11,7 @@
 pub mod deck;
 mod hertz;
 pub mod parse;
+pub mod plan;
 pub mod staged;
 
 use super::{engine_error, failure_text, process, run_error, AdapterOptions, ExternalRun};
@@ -23,7 +24,7 @@ use crate::scene::{
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-pub use deck::{plan, Plan, DECK, LOG, PACKING, PAIRS, THERMO};
+pub use plan::{Plan, DECK, LOG, PACKING, PAIRS, THERMO};
 
 pub const ENGINE: &str = "liggghts";
 
@@ -48,7 +49,25 @@ pub fn conventions(_scene: Conventions) -> Conventions {
 
 /// The deck and packing of a scene, or why LIGGGHTS cannot run it exactly.
 pub fn generate(setup: &Setup) -> Result<Generated> {
-    deck::generate(setup)
+    let plan = plan(setup)?;
+    Ok(render(setup, &plan))
+}
+
+/// Builds the plan of a scene, or why LIGGGHTS cannot run it exactly: a Hertz scene's is the
+/// linear skeleton's, rewritten.
+pub fn plan(setup: &Setup) -> Result<Plan> {
+    if hertz::any(setup) {
+        return hertz::plan(setup);
+    }
+    deck::plan_linear(setup)
+}
+
+/// The deck and packing of a planned scene.
+pub fn render(setup: &Setup, plan: &Plan) -> Generated {
+    if hertz::any(setup) {
+        return hertz::render(setup, plan);
+    }
+    deck::render_linear(setup, plan)
 }
 
 /// Where the binary is and how it was found.
@@ -322,9 +341,9 @@ pub fn run(setup: &Setup, opts: &AdapterOptions) -> Result<ExternalRun> {
         engine: ENGINE.into(),
         why,
     })?;
-    let mut plan = deck::plan(setup)?;
+    let mut plan = plan(setup)?;
     plan.contacts = opts.contacts;
-    let generated = deck::render(setup, &plan);
+    let generated = render(setup, &plan);
     let work = WorkDir::new(ENGINE, &setup.name, opts.keep)?;
     generated.write_to(work.path())?;
     let inv = invocation(&inst, opts, work.path(), setup)?;
@@ -364,7 +383,7 @@ pub fn run(setup: &Setup, opts: &AdapterOptions) -> Result<ExternalRun> {
             .thermo
             .iter()
             .position(
-                |(_, q)| matches!(q, deck::Quantity::Direct(c) if plan.columns[*c].0 == "stage"),
+                |(_, q)| matches!(q, plan::Quantity::Direct(c) if plan.columns[*c].0 == "stage"),
             )
             .expect("staged decks write the stage");
         last == Some(setup.steps)

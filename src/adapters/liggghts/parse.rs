@@ -1,7 +1,7 @@
 //! Reading a LIGGGHTS run back: the thermo log (`thermo_log`, %.17g) and the local dump of
 //! sphere–sphere overlaps, assembled into a trace with the core's column names and units.
 
-use super::deck::{Plan, Quantity};
+use super::plan::{Plan, Quantity};
 use crate::scene::Setup;
 use crate::trace::Trace;
 use std::collections::HashMap;
@@ -351,7 +351,7 @@ pub fn read_dump(path: &Path, fields: usize) -> Result<DumpBlocks, String> {
 }
 
 /// Every contact of every step `steps` lists, from a diff-mode deck's dumps (see
-/// [`super::deck::CONTACTS`]), keyed by the bodies' identities and turned to the forces on the
+/// [`super::plan::CONTACTS`]), keyed by the bodies' identities and turned to the forces on the
 /// second body. A step the thermo log has and a dump lacks is a truncated run, and an error.
 pub fn read_contacts(
     dir: &Path,
@@ -373,10 +373,10 @@ pub fn read_contacts(
     };
     let v3 = |r: &[f64], k: usize, sign: f64| [sign * r[k], sign * r[k + 1], sign * r[k + 2]];
     let mut sources: Vec<(std::path::PathBuf, DumpBlocks, usize)> = Vec::new();
-    let pairs = dir.join(super::deck::CONTACTS);
+    let pairs = dir.join(super::plan::CONTACTS);
     sources.push((pairs.clone(), read_dump(&pairs, n)?, 0));
     if plan.staged {
-        let walls = dir.join(super::deck::WALL_CONTACTS);
+        let walls = dir.join(super::plan::WALL_CONTACTS);
         sources.push((walls.clone(), read_dump(&walls, n)?, 1));
     } else {
         for (k, w) in plan.walls.iter().enumerate() {

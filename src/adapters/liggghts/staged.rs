@@ -23,7 +23,7 @@
 //!   exactly: the servo laws go through one (`f_servo`), because LIGGGHTS parses a formula at
 //!   every evaluation and the movers' written-out laws cost half the deck's time.
 
-use super::deck::{Plan, Quantity, Wall};
+use super::plan::{Plan, Quantity, Wall};
 use crate::adapters::num;
 use crate::adapters::quote::liggghts_comment;
 use crate::scene::{Setup, WallControl};
@@ -257,7 +257,7 @@ fn render_walls(x: &Expr, model: &str, out: &mut String) {
         "fix             walls all wall/gran {model} mesh n_meshes {} meshes {} absolute_damping on tangential_damping off limitForce {}",
         ids.len(),
         ids.join(" "),
-        super::deck::on_off(plan.walls.first().is_some_and(|w| w.limit_force))
+        super::plan::on_off(plan.walls.first().is_some_and(|w| w.limit_force))
     );
     line!("fix             integr all nve/sphere");
     line!("");
@@ -328,7 +328,7 @@ fn render_trace(x: &Expr, out: &mut String) {
             t.fields.iter().map(move |f| {
                 (
                     format!("{}.{}", t.name, f.name()),
-                    super::deck::tracked(setup, t.body, *f),
+                    super::plan::tracked(setup, t.body, *f),
                 )
             })
         })
@@ -376,7 +376,7 @@ fn render_trace(x: &Expr, out: &mut String) {
     line!("thermo_style    custom {}", cols.join(" "));
     line!("thermo_modify   format float %.17g norm no lost error flush no");
     line!("thermo          {}", plan.every);
-    line!("thermo_log      {}", super::deck::THERMO);
+    line!("thermo_log      {}", super::plan::THERMO);
     line!("");
 }
 
@@ -480,7 +480,7 @@ fn render_motion(x: &Expr, out: &mut String) {
     line!("");
     if plan.contacts {
         line!("compute         pgl all pair/gran/local id force_normal force_tangential history delta");
-        out.push_str(&super::deck::contact_output(plan, true, true));
+        out.push_str(&super::plan::contact_output(plan, true, true));
     }
 }
 

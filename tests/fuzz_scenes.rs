@@ -59,6 +59,8 @@ const TOP_LEVEL_KEYS: &[&str] = &[
     "servo",
     "ensemble",
     "stages",
+    "packing",
+    "integrator",
 ];
 
 static LAST_PANIC: Mutex<Option<String>> = Mutex::new(None);
@@ -316,7 +318,7 @@ fn mutant(seed: u64, i: u64, sources: &[(PathBuf, String)]) -> (usize, String, V
 }
 
 /// What is wrong with a refusal, if anything.
-fn bad_refusal(e: &SceneError) -> Option<String> {
+fn bad_refusal(e: &SceneError, scene: &Path) -> Option<String> {
     let shown = e.to_string();
     if e.field.trim().is_empty() {
         return Some("names no field".into());
@@ -327,6 +329,15 @@ fn bad_refusal(e: &SceneError) -> Option<String> {
     if ["(top level)", "(file)"].contains(&e.field.as_str()) {
         if !e.message.contains("(line ") {
             return Some("a top-level error without a line number".into());
+        }
+    } else if e.file != scene {
+        // A file the scene names (its packing): its own fields are its lines.
+        if !e.field.starts_with("line ") {
+            return Some(format!(
+                "field `{}` is not a line of {}",
+                e.field,
+                e.file.display()
+            ));
         }
     } else {
         let first = e.field.split(['.', '[', ' ']).next().unwrap_or("");
@@ -339,8 +350,10 @@ fn bad_refusal(e: &SceneError) -> Option<String> {
     if shown.contains(['\n', '\r']) {
         return Some("not one line".into());
     }
-    if shown.chars().count() >= MAX_MESSAGE {
-        return Some(format!("{} characters long", shown.chars().count()));
+    // The field and the message; the file's path is the user's, however long.
+    let len = e.field.chars().count() + e.message.chars().count();
+    if len >= MAX_MESSAGE {
+        return Some(format!("{len} characters long"));
     }
     None
 }
@@ -397,10 +410,11 @@ fn mutated_scenes_are_refused_clearly_or_run_without_panic() {
                 file.display()
             ));
         };
+        // Beside its source, so that the paths a scene names (a packing) resolve as they do
+        // for the source; under its own name, which every refusal of the scene carries.
+        let here = sources[src].0.with_file_name("fuzz.toml");
         let t0 = Instant::now();
-        let parsed = catch_unwind(AssertUnwindSafe(|| {
-            scene::parse(&text, Path::new("fuzz.toml"))
-        }));
+        let parsed = catch_unwind(AssertUnwindSafe(|| scene::parse(&text, &here)));
         let took = t0.elapsed();
         if took > slowest.0 {
             slowest = (took, i);
@@ -413,9 +427,7 @@ fn mutated_scenes_are_refused_clearly_or_run_without_panic() {
         if took > slow {
             // Timed again before it counts: a loaded machine can stall one run.
             let t1 = Instant::now();
-            let _ = catch_unwind(AssertUnwindSafe(|| {
-                scene::parse(&text, Path::new("fuzz.toml"))
-            }));
+            let _ = catch_unwind(AssertUnwindSafe(|| scene::parse(&text, &here)));
             if t1.elapsed() > slow {
                 fail(format!("validation took {took:?}, then {:?}", t1.elapsed()));
             }
@@ -429,7 +441,7 @@ fn mutated_scenes_are_refused_clearly_or_run_without_panic() {
             }
             Ok(Err(e)) => {
                 c.refused += 1;
-                if let Some(why) = bad_refusal(&e) {
+                if let Some(why) = bad_refusal(&e, &here) {
                     let shown: String = e.to_string().chars().take(300).collect();
                     fail(format!("refusal {why}: {shown:?}"));
                 }

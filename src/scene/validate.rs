@@ -775,6 +775,9 @@ fn packed_spheres(
             // A packing that cannot be read is the scene's field too: say which.
             if e.field == "packing.types" || e.field == "packing.material" {
                 c.err(e.field, format!("{} ({})", e.message, file.display()))
+            } else if e.field == "(file)" {
+                // Missing, unreadable or too large: the scene's `packing.file` names it.
+                c.err("packing.file", format!("{}: {}", file.display(), e.message))
             } else {
                 e
             }

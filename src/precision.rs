@@ -39,8 +39,16 @@ fn digits(scale: f64, magnitude: f64) -> f64 {
 }
 
 /// The smallest contact scales of sphere i: its radius, its static overlap m·|g|/k_n under the
-/// stiffest rule it can touch with, and its overlap per step |v0|·dt.
-fn scales(setup: &Setup, present: &[bool], i: usize) -> Vec<(&'static str, f64)> {
+/// stiffest rule it can touch with, and, for a sphere that starts free, its overlap per step
+/// |v0|·dt, which is its first contact's overlap at onset. A sphere that starts in contact (a
+/// packing's, at rest but for the residual motion of its preparation) has no onset to resolve:
+/// its force is k·δ of an overlap already there, so a tiny |v0|·dt is no contact scale of it.
+fn scales(
+    setup: &Setup,
+    present: &[bool],
+    touching: &[bool],
+    i: usize,
+) -> Vec<(&'static str, f64)> {
     let s = &setup.spheres[i];
     let mut out = vec![("radius", s.radius)];
     let g = setup.gravity.norm();
@@ -56,7 +64,7 @@ fn scales(setup: &Setup, present: &[bool], i: usize) -> Vec<(&'static str, f64)>
         }
     }
     let v = s.velocity.norm();
-    if v > 0.0 {
+    if v > 0.0 && !touching[i] {
         out.push(("overlap per step |v|·dt", v * setup.dt));
     }
     out
@@ -77,11 +85,24 @@ pub fn losses(setup: &Setup) -> Vec<Loss> {
     for m in setup.planes.iter().map(|p| p.material) {
         present[m] = true;
     }
+    let pos: Vec<_> = setup.spheres.iter().map(|s| s.position).collect();
+    let rad: Vec<_> = setup.spheres.iter().map(|s| s.radius).collect();
+    let mut touching = vec![false; pos.len()];
+    for (i, j) in crate::dem::broad::overlapping_pairs(&pos, &rad) {
+        touching[i] = true;
+        touching[j] = true;
+    }
+    for (i, s) in setup.spheres.iter().enumerate() {
+        touching[i] |= setup
+            .planes
+            .iter()
+            .any(|p| s.radius - (s.position - p.point).dot(&p.normal) > 0.0);
+    }
     let mut smallest_radius = f64::INFINITY;
     for (i, s) in setup.spheres.iter().enumerate() {
         smallest_radius = smallest_radius.min(s.radius);
         let magnitude = s.position.iter().fold(0.0f64, |m, c| m.max(c.abs()));
-        let worst = scales(setup, &present, i)
+        let worst = scales(setup, &present, &touching, i)
             .into_iter()
             .map(|(n, sc)| (n, sc, digits(sc, magnitude)))
             .min_by(|a, b| a.2.total_cmp(&b.2));

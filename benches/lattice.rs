@@ -42,8 +42,8 @@
 //! storage (the bench prints the sizes of the public types).
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use crossdem::contact::PairParams;
 use crossdem::dem::law::History;
-use crossdem::dem::model::PairParams;
 use crossdem::dem::World;
 use crossdem::scene::format::{RollingSpec, TangentialSpec};
 use crossdem::scene::{self, Setup};

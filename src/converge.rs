@@ -22,7 +22,7 @@
 
 use crate::error::{Error, Result};
 use crate::run::{self, Engine, RunOptions};
-use crate::scene::{Integrator, ResolvedSummary, Setup};
+use crate::scene::{Integrator, ResolvedSummary, SceneFile, Setup};
 use crate::summary::{fitted_order, Metrics};
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -291,13 +291,14 @@ fn drop_shift(setup: &Setup) -> Option<(usize, nalgebra::Vector3<f64>, f64)> {
 /// same check a scene file meets.
 pub fn run_setup(
     base: &Setup,
+    file: &SceneFile,
     engine: Engine,
     variant: Integrator,
     dt: f64,
     offset: f64,
     duration: Option<f64>,
 ) -> Result<Setup> {
-    let mut f = base.file.clone();
+    let mut f = file.clone();
     f.integrator.scheme = variant;
     if let Some(d) = duration {
         f.time.duration = d;
@@ -348,12 +349,15 @@ pub fn run_plan(
             base.name
         )));
     }
+    // The variants are derived from the scene as written and validated again.
+    let file = crate::scene::load_file(&base.source)?;
     // Every run is checked before any starts: a ladder whose finest rung needs too much is
     // refused at once, not after an hour of coarser rungs.
     for &engine in &plan.engines {
         let finest = *plan.dts.last().unwrap_or(&base.dt);
         let s = run_setup(
             base,
+            &file,
             engine,
             Integrator::Default,
             finest,
@@ -373,7 +377,7 @@ pub fn run_plan(
             // A variant the scene validation refuses (a scheme not in this core yet) is
             // refused at every dt: recorded once, and the other variants go on.
             let first = plan.dts.first().copied().unwrap_or(base.dt);
-            if let Err(e) = run_setup(base, engine, variant, first, 0.0, plan.duration) {
+            if let Err(e) = run_setup(base, &file, engine, variant, first, 0.0, plan.duration) {
                 if matches!(e, Error::Scene(_)) {
                     let mut rec = empty_record(engine, variant, first, 0, 0.0);
                     rec.failed = Some(format!("variant `{}` refused: {e}", variant.name()));
@@ -387,8 +391,8 @@ pub fn run_plan(
                     let offset = phase_offset(j, plan.phases);
                     let start = Instant::now();
                     let mut rec = empty_record(engine, variant, dt, j, offset);
-                    let got =
-                        run_setup(base, engine, variant, dt, offset, plan.duration).and_then(|s| {
+                    let got = run_setup(base, &file, engine, variant, dt, offset, plan.duration)
+                        .and_then(|s| {
                             let o = run::run(&s, engine, opts)?;
                             Ok((s, o))
                         });

@@ -319,7 +319,7 @@ type Log = BTreeMap<usize, BTreeMap<ContactKey, Cq>>;
 /// The key of a core probe, and the sign that turns its force on `b` into the force on the
 /// key's second body.
 fn probe_key(p: &ContactProbe) -> (ContactKey, f64) {
-    use crate::guards::Body;
+    use crate::scene::Body;
     match (p.a, p.b) {
         (Body::Sphere(i), Body::Sphere(j)) => (
             ContactKey::Pair(i.min(j), i.max(j)),
@@ -1497,7 +1497,8 @@ fn reduce(
 ) -> Result<()> {
     let row = p.row.saturating_sub(1);
     let at = |name: &str| ta.get(name).map(|v| v[row]).unwrap_or(0.0);
-    let mut file = setup.file.clone();
+    // The reduced scene is the scene as written with the spheres replaced.
+    let mut file = crate::scene::load_file(&setup.source)?;
     file.name = format!("{}-reduced", setup.name);
     file.description = format!(
         "{} from step {row} of {a}'s run (diff {a} vs {b}); contact histories start at zero",

@@ -24,9 +24,10 @@
 //! [`ENERGY_EVERY`] steps. An external engine's parsed trace gets those computable from it
 //! ([`check_trace`]), with the same thresholds.
 
-use crate::dem::{Energy, Findings, World};
+use crate::dem::{ContactState, Energy, Findings, World};
 use crate::error::{Error, Result};
-use crate::scene::Setup;
+use crate::scene::format::OnViolation;
+use crate::scene::setup::{Body, Setup};
 use crate::trace::Trace;
 use serde::{Deserialize, Serialize};
 
@@ -62,68 +63,6 @@ impl Guard {
             Guard::Tunnelling => "tunnelling",
             Guard::ContactGain => "contact-gain",
             Guard::StepsPerContact => "steps-per-contact",
-        }
-    }
-}
-
-/// What a fired guard does.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum OnViolation {
-    /// Stop the run: exit 2, naming the guard.
-    #[default]
-    Error,
-    /// One line on stderr per guard kind (its first occurrence); the run goes on and its
-    /// summary records what fired.
-    Warn,
-}
-
-/// Defaults of the thresholds; the measurements behind them are in docs/reliability.md.
-pub const DEFAULT_MAX_ENERGY_GROWTH: f64 = 0.5;
-pub const DEFAULT_MAX_OVERLAP: f64 = 1.0;
-pub const DEFAULT_MAX_CONTACT_GAIN: f64 = 0.05;
-pub const DEFAULT_MIN_STEPS_PER_CONTACT: f64 = 10.0;
-
-/// The thresholds of a scene's guards (`[checks]`), validated.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Thresholds {
-    pub on_violation: OnViolation,
-    pub max_energy_growth: f64,
-    pub max_overlap: f64,
-    pub max_contact_gain: f64,
-    pub min_steps_per_contact: f64,
-}
-
-impl Default for Thresholds {
-    fn default() -> Self {
-        Thresholds {
-            on_violation: OnViolation::Error,
-            max_energy_growth: DEFAULT_MAX_ENERGY_GROWTH,
-            max_overlap: DEFAULT_MAX_OVERLAP,
-            max_contact_gain: DEFAULT_MAX_CONTACT_GAIN,
-            min_steps_per_contact: DEFAULT_MIN_STEPS_PER_CONTACT,
-        }
-    }
-}
-
-/// A body a guard names.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Body {
-    Sphere(usize),
-    Plane(usize),
-}
-
-impl Body {
-    pub fn describe(self, setup: &Setup) -> String {
-        match self {
-            Body::Sphere(i) => match setup.spheres.get(i).and_then(|s| s.name.as_deref()) {
-                Some(n) => format!("sphere {i} (`{n}`)"),
-                None => format!("sphere {i}"),
-            },
-            Body::Plane(p) => match setup.planes.get(p) {
-                Some(pl) => format!("plane {p} (`{}`)", pl.name),
-                None => format!("plane {p}"),
-            },
         }
     }
 }
@@ -595,25 +534,6 @@ fn dashpot_dt(c: &ContactState, dt: f64) -> (f64, String) {
                 short(duration)
             ),
         )
-    }
-}
-
-/// The state of one contact, for a guard's message (computed only when one fires).
-#[derive(Debug, Clone, Copy, Default)]
-pub struct ContactState {
-    pub delta: f64,
-    /// Approach speed, positive closing.
-    pub delta_dot: f64,
-    pub r_min: f64,
-    pub r_sum: f64,
-    pub m_eff: f64,
-    pub kn: f64,
-    pub cn: f64,
-}
-
-impl ContactState {
-    fn zeta(&self) -> f64 {
-        self.cn / (2.0 * (self.m_eff * self.kn).sqrt())
     }
 }
 

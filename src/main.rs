@@ -521,7 +521,7 @@ fn cmd_check(args: CheckArgs) -> Result<ExitCode, Error> {
             a.iterations,
             if a.converged { "" } else { ", not converged" },
             a.upper,
-            crossdem::stability::short(a.zeta)
+            crossdem::scene::stability::short(a.zeta)
         ),
     }
     if let Some(d) = &st.densest {
@@ -531,7 +531,7 @@ fn cmd_check(args: CheckArgs) -> Result<ExitCode, Error> {
             d.limit,
             d.contacts_per_sphere,
             d.omega,
-            crossdem::stability::short(d.zeta),
+            crossdem::scene::stability::short(d.zeta),
             s.dt / d.limit
         );
     }
@@ -543,7 +543,7 @@ fn cmd_check(args: CheckArgs) -> Result<ExitCode, Error> {
         s.contact_duration,
         s.dt / s.contact_duration
     );
-    for line in crossdem::dem::hertz::describe(&s.rules) {
+    for line in crossdem::contact::describe(&s.rules) {
         outln!("hertz        {line}");
     }
     outln!("steps        {}", s.steps);

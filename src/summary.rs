@@ -583,7 +583,7 @@ pub fn fitted_order(dts: &[f64], errors: &[f64]) -> f64 {
 
 #[cfg(test)]
 mod names {
-    use crate::scene::tolerance::metric_names;
+    use crate::scene::resolve::metric_names;
     use std::collections::{BTreeMap, BTreeSet};
 
     /// Validation refuses a tolerance on a metric [`metric_names`] does not list, so the list

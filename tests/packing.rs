@@ -513,7 +513,7 @@ fn a_jittered_grid_keeps_its_radii_and_never_starts_in_contact() {
     assert!(moved >= 20, "{moved} of 28 spheres moved visibly");
     let pos: Vec<_> = shaken.spheres.iter().map(|s| s.position).collect();
     let rad: Vec<_> = shaken.spheres.iter().map(|s| s.radius).collect();
-    assert!(crossdem::dem::broad::overlapping_pairs(&pos, &rad).is_empty());
+    assert!(crossdem::pairs::overlapping_pairs(&pos, &rad).is_empty());
     for (bad, why) in [(1.5, "must be in [0, 1]"), (-0.1, "must be in [0, 1]")] {
         let e = grid(bad).unwrap_err().to_string();
         assert!(e.contains("grids[0].jitter") && e.contains(why), "{e}");

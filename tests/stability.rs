@@ -1,7 +1,7 @@
 //! The stable step at the scene level: every canonical case keeps its dt and draws no warning,
 //! `--dt` is held to the stable step like the scene's own, and a scene far from the origin is
 //! warned about with the digits it keeps. The modes themselves are unit-tested in
-//! `src/stability.rs` (damped bound against the integrator, lattice against its bisected
+//! `src/scene/stability.rs` (damped bound against the integrator, lattice against its bisected
 //! instability, Lanczos against a dense eigensolver).
 
 use crossdem::cases;
@@ -20,7 +20,9 @@ fn canonical() -> Vec<Setup> {
 #[test]
 fn every_canonical_case_keeps_its_dt_and_draws_no_warning() {
     for s in canonical() {
-        let file = &s.file.time;
+        let file = crossdem::scene::load_file(&s.source)
+            .expect("read again")
+            .time;
         let dt = match (file.dt, file.dt_fraction) {
             (Some(dt), None) => dt,
             (None, Some(f)) => f * s.dt_critical,
@@ -40,7 +42,7 @@ fn every_canonical_case_keeps_its_dt_and_draws_no_warning() {
                 .map_or("—".to_string(), |d| format!("{:.4}", s.dt / d.limit))
         );
         assert!(
-            s.dt < crossdem::stability::WARN_FRACTION * st.stable_step(),
+            s.dt < crossdem::scene::stability::WARN_FRACTION * st.stable_step(),
             "{}",
             s.name
         );

@@ -14,7 +14,7 @@ pub mod process;
 pub mod quote;
 pub mod yade;
 
-use crate::dem::model::Damping;
+use crate::contact::Damping;
 use crate::error::{Error, Result};
 use crate::scene::{Conventions, Setup, TouchAtZero};
 use crate::trace::Trace;
@@ -61,7 +61,7 @@ pub fn touch_at_zero_declared(setup: &Setup, engine_rule: TouchAtZero) -> Option
     if engine_rule.pair_touches(1.0, 1.0) != scene_rule.pair_touches(1.0, 1.0) {
         let pos: Vec<_> = setup.spheres.iter().map(|s| s.position).collect();
         let rad: Vec<_> = setup.spheres.iter().map(|s| s.radius).collect();
-        for (i, j) in crate::dem::broad::exactly_touching_pairs(&pos, &rad) {
+        for (i, j) in crate::pairs::exactly_touching_pairs(&pos, &rad) {
             let (a, b) = (i as usize, j as usize);
             if damped(setup.spheres[a].material, setup.spheres[b].material) {
                 differ.push(format!("{}–{}", called(a), called(b)));

@@ -11,7 +11,7 @@
 //! and O(h^{5/4}) at the ends where δ^{1/4} is not smooth, is below 1e-9 of every metric (the
 //! elastic case run through it agrees with the closed form to 3e-11, test below).
 
-use crate::dem::hertz::max_overlap;
+use crate::contact::max_overlap;
 
 /// ∫₀¹ dx/√(1 − x^{5/2}) = (2/5)·Γ(2/5)·Γ(1/2)/Γ(9/10).
 pub const DURATION_INTEGRAL: f64 = 1.471_637_592_162_352_3;
@@ -113,7 +113,7 @@ pub fn impact(e_star: f64, r: f64, m: f64, v: f64, c: f64, no_tension: bool) -> 
 /// gravity (a sphere moving straight at its plane) or a `collision` summary (two spheres
 /// closing along their line of centres). `None` for any other scene.
 pub fn metrics(setup: &crate::scene::Setup) -> Option<std::collections::BTreeMap<String, f64>> {
-    use crate::dem::model::{reduced_mass, rolling_radius};
+    use crate::contact::{reduced_mass, rolling_radius};
     use crate::scene::ResolvedSummary;
     if setup.gravity != nalgebra::Vector3::zeros() {
         return None;

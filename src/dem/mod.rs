@@ -7,9 +7,9 @@ pub mod broad;
 pub mod energy;
 pub mod hertz;
 pub mod law;
-pub mod model;
 pub mod specimen;
+mod state;
 mod world;
 
 pub use energy::Energy;
-pub use world::{ContactProbe, Findings, Found, StageTimers, World};
+pub use world::{ContactProbe, ContactState, Findings, Found, StageTimers, World};

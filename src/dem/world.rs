@@ -3,9 +3,9 @@
 use super::broad;
 use super::energy::{ContactEnergy, Energy};
 use super::law::{self, Geometry, History, Kick, Kinematics, Response, StepContext};
-use super::model::{reduced_mass, rolling_radius, ContactRule, PairLaw, PairParams};
+use crate::contact::{reduced_mass, rolling_radius, ContactRule, PairLaw, PairParams};
 use crate::error::{Error, Result};
-use crate::guards::{Body, ContactState};
+use crate::scene::setup::Body;
 use crate::scene::{
     Conventions, HistoryAtStep0, Integrator, Plane, Setup, WallRollingSpin, WallTorqueArm,
 };
@@ -166,6 +166,25 @@ pub struct ContactProbe {
     /// The rolling spring's stored moment on b, k_r·s, N·m (zero without the slot): what YADE's
     /// `moment_bending` and LIGGGHTS' epsd2 history hold.
     pub rolling_moment: V3,
+}
+
+/// The state of one contact, for a guard's message (computed only when one fires).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct ContactState {
+    pub delta: f64,
+    /// Approach speed, positive closing.
+    pub delta_dot: f64,
+    pub r_min: f64,
+    pub r_sum: f64,
+    pub m_eff: f64,
+    pub kn: f64,
+    pub cn: f64,
+}
+
+impl ContactState {
+    pub fn zeta(&self) -> f64 {
+        self.cn / (2.0 * (self.m_eff * self.kn).sqrt())
+    }
 }
 
 /// What the last force evaluation saw, for [`crate::guards::Monitor`]: each a comparison in a

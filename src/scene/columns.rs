@@ -2,8 +2,8 @@
 //! writes the same ones, and a tolerance may name only these, so the schema lives with the scene
 //! rather than in any one runner.
 
-use super::Setup;
-use crate::dem::model::Damping;
+use super::setup::Setup;
+use crate::contact::Damping;
 
 /// Which slots exist anywhere in the scene decides which energy columns the trace has: a slot
 /// that no rule uses adds no column.

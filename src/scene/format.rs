@@ -653,6 +653,24 @@ impl Field {
     }
 }
 
+/// What a fired guard does.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum OnViolation {
+    /// Stop the run: exit 2, naming the guard.
+    #[default]
+    Error,
+    /// One line on stderr per guard kind (its first occurrence); the run goes on and its
+    /// summary records what fired.
+    Warn,
+}
+
+/// Defaults of the thresholds; the measurements behind them are in docs/reliability.md.
+pub const DEFAULT_MAX_ENERGY_GROWTH: f64 = 0.5;
+pub const DEFAULT_MAX_OVERLAP: f64 = 1.0;
+pub const DEFAULT_MAX_CONTACT_GAIN: f64 = 0.05;
+pub const DEFAULT_MIN_STEPS_PER_CONTACT: f64 = 10.0;
+
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ChecksSpec {
@@ -663,12 +681,12 @@ pub struct ChecksSpec {
     /// What a run-time guard that fires does (`crate::guards`): stop the run (exit 2) or warn
     /// once per guard and go on.
     #[serde(default)]
-    pub on_violation: crate::guards::OnViolation,
+    pub on_violation: OnViolation,
     /// What a dt above the stable step (`crate::stability`) does: refuse the scene (exit 2), or
     /// accept it with a warning so that the run-time guards, and the engines' own behaviour, can
     /// be watched at the extremes.
     #[serde(default)]
-    pub stable_step: crate::guards::OnViolation,
+    pub stable_step: OnViolation,
     /// E_total − E_total(0) allowed, as a fraction of the largest E_kin + E_el seen so far.
     #[serde(default = "default_max_energy_growth")]
     pub max_energy_growth: f64,
@@ -684,16 +702,16 @@ pub struct ChecksSpec {
 }
 
 fn default_max_energy_growth() -> f64 {
-    crate::guards::DEFAULT_MAX_ENERGY_GROWTH
+    DEFAULT_MAX_ENERGY_GROWTH
 }
 fn default_max_overlap() -> f64 {
-    crate::guards::DEFAULT_MAX_OVERLAP
+    DEFAULT_MAX_OVERLAP
 }
 fn default_max_contact_gain() -> f64 {
-    crate::guards::DEFAULT_MAX_CONTACT_GAIN
+    DEFAULT_MAX_CONTACT_GAIN
 }
 fn default_min_steps_per_contact() -> f64 {
-    crate::guards::DEFAULT_MIN_STEPS_PER_CONTACT
+    DEFAULT_MIN_STEPS_PER_CONTACT
 }
 
 impl Default for ChecksSpec {

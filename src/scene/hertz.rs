@@ -6,16 +6,17 @@
 //! elastic data) and linearises each rule at the largest overlap the scene can reach, for the
 //! stable step and the guards.
 
+use super::bodies::{Material, Plane, ResolvedSummary, Sphere, Track};
+use super::checker::{need_fields, Checker};
 use super::format::{
     ContactRuleSpec, DampingSpec, Integrator, MaterialSpec, RestitutionRule, RollingSpec,
     TangentialSpec,
 };
 use super::text::{shown, Num};
-use super::validate::{Checker, Material, Plane, Sphere};
-use crate::dem::hertz::{
+use crate::contact::{
     liggghts_zeta, max_overlap, mix_elastic, thornton_beta, DampingSource, Hertz,
 };
-use crate::dem::model::{ContactRule, Damping};
+use crate::contact::{ContactRule, Damping};
 use crate::error::SceneError;
 use nalgebra::Vector3;
 
@@ -271,7 +272,7 @@ pub(super) fn finish(
         let delta = max_overlap(h.e_star, r_max, m_max, v);
         let (kn, damping, tangential) = h.linearised(m_max, r_max, delta);
         rules[k].hertz = Some(Hertz {
-            design: Some(crate::dem::hertz::Design {
+            design: Some(crate::contact::Design {
                 speed: v,
                 mass: m_max,
                 radius: r_max,
@@ -291,15 +292,15 @@ pub(super) fn finish(
 pub(super) fn collision(
     c: &Checker,
     names: &std::collections::HashMap<String, usize>,
-    track: &[super::validate::Track],
+    track: &[Track],
     spheres: &[Sphere],
     a: &str,
     b: &str,
-) -> Result<super::validate::ResolvedSummary, SceneError> {
+) -> Result<ResolvedSummary, SceneError> {
     use super::format::Field::*;
     let motion = [X, Y, Z, Vx, Vy, Vz];
-    super::validate::need_fields(c, names, track, a, &motion, "summary.a")?;
-    super::validate::need_fields(
+    need_fields(c, names, track, a, &motion, "summary.a")?;
+    need_fields(
         c,
         names,
         track,
@@ -309,7 +310,7 @@ pub(super) fn collision(
     )?;
     let radius = |n: &str| names.get(n).map(|&i| spheres[i].radius);
     match (radius(a), radius(b)) {
-        (Some(ra), Some(rb)) => Ok(super::validate::ResolvedSummary::Collision {
+        (Some(ra), Some(rb)) => Ok(ResolvedSummary::Collision {
             a: a.to_string(),
             b: b.to_string(),
             radii: (ra, rb),

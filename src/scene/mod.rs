@@ -2,27 +2,34 @@
 //! engine consumes. Validation happens before any step runs; each error names the file, the
 //! field (a dotted path as in the TOML) and the allowed range.
 
+pub mod bodies;
+mod checker;
 pub mod columns;
 pub mod format;
 mod grid;
 mod hertz;
 pub mod packing;
+pub mod precision;
+pub mod resolve;
+pub mod setup;
+pub mod stability;
 mod strict;
 mod text;
 pub mod tolerance;
 mod validate;
 
 pub use format::{
-    Conventions, Field, HistoryAtStep0, HistoryUpdate, Integrator, MindlinSpring, RestitutionRule,
-    RollingHistory, SceneFile, TouchAtZero, WallRollingSpin, WallTorqueArm,
+    Conventions, Field, HistoryAtStep0, HistoryUpdate, Integrator, MindlinSpring, OnViolation,
+    RestitutionRule, RollingHistory, SceneFile, TouchAtZero, WallRollingSpin, WallTorqueArm,
 };
 pub use grid::SplitMix64;
+pub use setup::{
+    Body, Material, Plane, ResolvedSummary, Setup, Specimen, Sphere, Stage, Thresholds, Track,
+    WallControl,
+};
 pub use text::{check_name, shown, Num, NAME_PATTERN};
 pub use tolerance::{Criterion, Subject, Tolerance};
-pub use validate::{
-    Material, Plane, ResolvedSummary, Setup, Specimen, Sphere, Stage, Track, WallControl,
-    CRITICAL_STEP_SAFETY_NOTE,
-};
+pub use validate::CRITICAL_STEP_SAFETY_NOTE;
 
 use crate::error::SceneError;
 use std::io::Read;
@@ -41,6 +48,13 @@ pub fn load(path: &Path) -> Result<Setup, SceneError> {
 pub fn load_with(path: &Path, limits: &crate::resources::Limits) -> Result<Setup, SceneError> {
     let text = read_bounded(path)?;
     parse_with(&text, path, limits)
+}
+
+/// Reads and parses a scene file without validating it: what `converge` and `diff` derive
+/// their variant scenes from (a [`Setup`] keeps only what validation resolved).
+pub fn load_file(path: &Path) -> Result<SceneFile, SceneError> {
+    let text = read_bounded(path)?;
+    parse_file(&text, path)
 }
 
 /// The file's text, at most [`MAX_SCENE_BYTES`] of it: one byte more is read through

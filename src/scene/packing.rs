@@ -18,7 +18,7 @@ use serde::{Deserialize, Serialize};
 use std::io::Read;
 use std::path::{Path, PathBuf};
 
-use super::SceneError;
+use crate::error::SceneError;
 use nalgebra::Vector3;
 
 /// What the scene says about its packing.

@@ -1,16 +1,18 @@
 //! Scene validation: from the file as written to a [`Setup`] the engines can trust.
 
+use super::checker::{need_fields, Checker};
+use super::format::UntilSpec;
 use super::format::*;
-use super::format::{ServoSpec, UntilSpec};
 use super::grid;
-use super::text::{check_name, shown, Num};
-use super::tolerance::{self, Ensemble, Tolerance};
-use crate::dem::model::{ContactRule, Damping, Rolling, Tangential};
+use super::resolve;
+use super::setup::*;
+use super::stability::{PairClass, Stability};
+use super::text::{shown, Num};
+use crate::contact::{ContactRule, Damping, Rolling, Tangential};
 use crate::error::SceneError;
-use crate::stability::{PairClass, Stability};
 use nalgebra::Vector3;
 use std::collections::HashMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// Why dt is checked the way it is; repeated in docs/physics.md ("Stable step").
 pub const CRITICAL_STEP_SAFETY_NOTE: &str =
@@ -33,201 +35,14 @@ pub const MAX_PLANES: usize = 1000;
 /// Most names a message lists (the defined materials after an unknown one).
 const MAX_LISTED: usize = 8;
 
-#[derive(Debug, Clone)]
-pub struct Material {
-    pub name: String,
-    pub density: Option<f64>,
-    /// (E, ν) for Hertz rules.
-    pub elastic: Option<(f64, f64)>,
-}
-
-#[derive(Debug, Clone)]
-pub struct Sphere {
-    pub name: Option<String>,
-    pub material: usize,
-    pub radius: f64,
-    pub mass: f64,
-    pub position: Vector3<f64>,
-    pub velocity: Vector3<f64>,
-    pub spin: Vector3<f64>,
-    /// Held in place (see `SphereSpec::fixed`).
-    pub fixed: bool,
-}
-
-impl Sphere {
-    /// Moment of inertia of a solid sphere, 2/5·m·r².
-    pub fn inertia(&self) -> f64 {
-        0.4 * self.mass * self.radius * self.radius
-    }
-}
-
-#[derive(Debug, Clone)]
-pub struct Plane {
-    pub name: String,
-    pub material: usize,
-    pub point: Vector3<f64>,
-    /// Unit normal, pointing to the side where spheres live.
-    pub normal: Vector3<f64>,
-}
-
-#[derive(Debug, Clone)]
-pub struct Track {
-    pub body: usize,
-    pub name: String,
-    pub fields: Vec<Field>,
-}
-
-/// The summary spec with names resolved to indices and the geometry it needs.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(tag = "kind", rename_all = "kebab-case")]
-pub enum ResolvedSummary {
-    Drop {
-        body: String,
-        plane: String,
-        radius: f64,
-        /// Height of the (horizontal) plane: heights, overlaps and apexes are measured from it,
-        /// not from z = 0, so a scene moved up by 1e4 m summarises like the original.
-        #[serde(default)]
-        plane_z: f64,
-    },
-    Stack {
-        body: String,
-    },
-    Impact {
-        a: String,
-        b: String,
-    },
-    Collision {
-        a: String,
-        b: String,
-        /// The two radii: the overlap is r_a + r_b − |x_b − x_a|.
-        radii: (f64, f64),
-    },
-    Rolling {
-        body: String,
-        plane: String,
-    },
-    Sweep {
-        plane: String,
-        /// Friction coefficient of each tracked body on the plane, in track order.
-        mu: Vec<(String, f64)>,
-    },
-    Biaxial {
-        /// The lateral stress the last stage holds the x walls at, Pa.
-        sigma3: f64,
-    },
-}
-
-/// A validated scene.
-#[derive(Debug, Clone)]
-pub struct Setup {
-    pub name: String,
-    pub description: String,
-    pub source: PathBuf,
-    pub gravity: Vector3<f64>,
-    pub dt: f64,
-    pub steps: u64,
-    /// Critical step of the stiffest single contact the scene can form (∞ if none can form).
-    pub dt_critical: f64,
-    /// π·√(m*/k_n) of the same pair: the shortest contact duration.
-    pub contact_duration: f64,
-    /// Every mode's limit on dt, the stable step and the binding mode (see [`crate::stability`]).
-    pub stability: Stability,
-    pub output_every: usize,
-    pub conventions: Conventions,
-    /// The core's contact integration (`[integrator] scheme`); engines run only the default.
-    pub integrator: Integrator,
-    pub materials: Vec<Material>,
-    pub rules: Vec<ContactRule>,
-    /// `rule_index[a][b]`: the rule for materials a and b, if any.
-    pub rule_index: Vec<Vec<Option<usize>>>,
-    pub spheres: Vec<Sphere>,
-    pub planes: Vec<Plane>,
-    pub track: Vec<Track>,
-    pub summary: Option<ResolvedSummary>,
-    /// The box whose stresses and strains the trace reports.
-    pub specimen: Option<Specimen>,
-    pub servo: Option<ServoSpec>,
-    pub stages: Vec<Stage>,
-    /// The run-time guards' thresholds (`[checks]`), the same for every engine.
-    pub guards: crate::guards::Thresholds,
-    /// The `[[tolerances]]`, resolved: what `verify` checks.
-    pub tolerances: Vec<Tolerance>,
-    /// The `[ensemble]`, resolved.
-    pub ensemble: Option<Ensemble>,
-    /// The scene as parsed: `converge` and `diff` change a copy and validate it again.
-    pub file: SceneFile,
-}
-
-/// Six planes bounding a box: `walls[k] = [low, high]` plane indices along axis k.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Specimen {
-    pub walls: [[usize; 2]; 3],
-}
-
-impl Specimen {
-    /// The axis whose walls plane `p` is one of.
-    pub fn axis_of(&self, p: usize) -> Option<usize> {
-        (0..3).find(|&k| self.walls[k].contains(&p))
-    }
-}
-
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum WallControl {
-    /// Servo-controlled to this normal stress, Pa.
-    Stress(f64),
-    /// Moving inward at this speed, m/s.
-    Velocity(f64),
-}
-
-#[derive(Debug, Clone, PartialEq)]
-pub struct Stage {
-    pub name: String,
-    /// Per plane: its control, or `None` (held still).
-    pub controls: Vec<Option<WallControl>>,
-    pub strain_origin: bool,
-    /// (rule index, μ): the stage's friction overrides, at most one per rule.
-    pub friction: Vec<(usize, f64)>,
-    pub until: UntilSpec,
-}
-
+/// What needs the checks: `--dt` is held to them as `time.dt` is, and the warnings are theirs.
 impl Setup {
-    /// Whether any stage changes a contact parameter (only then does a stage change touch
-    /// the contacts).
-    pub fn staged_parameters(&self) -> bool {
-        self.stages.iter().any(|s| !s.friction.is_empty())
-    }
-
-    /// The Coulomb coefficient of each rule during stage `k` (`None` for a rule without a
-    /// tangential slot).
-    pub fn stage_friction(&self, k: usize) -> Vec<Option<f64>> {
-        let over = self.stages.get(k).map_or(&[][..], |s| &s.friction[..]);
-        self.rules
-            .iter()
-            .enumerate()
-            .map(|(i, r)| {
-                let base = r.tangential.map(|t| t.mu)?;
-                Some(over.iter().find(|(j, _)| *j == i).map_or(base, |o| o.1))
-            })
-            .collect()
-    }
-
-    pub fn rule(&self, ma: usize, mb: usize) -> Option<&ContactRule> {
-        self.rule_index[ma][mb].map(|i| &self.rules[i])
-    }
-
     /// Rebuilds the time settings for another absolute step (the `--dt` flag), with the same
     /// checks as the scene's own `time.dt`.
     pub fn with_dt(mut self, dt: f64) -> Result<Setup, SceneError> {
         let c = Checker { file: &self.source };
-        check_dt(
-            &c,
-            "--dt",
-            dt,
-            &self.stability,
-            self.file.checks.stable_step,
-        )?;
-        self.steps = steps_for(&c, self.file.time.duration, dt)?;
+        check_dt(&c, "--dt", dt, &self.stability, self.stable_step)?;
+        self.steps = steps_for(&c, self.duration, dt)?;
         self.dt = dt;
         Ok(self)
     }
@@ -243,102 +58,8 @@ impl Setup {
             ));
         }
         out.extend(self.stability.warnings(self.dt));
-        out.extend(crate::precision::warnings(self));
+        out.extend(super::precision::warnings(self));
         out
-    }
-
-    pub fn sphere_by_name(&self, name: &str) -> Option<usize> {
-        self.spheres
-            .iter()
-            .position(|s| s.name.as_deref() == Some(name))
-    }
-}
-
-/// The summary needs `body` tracked with `fields`.
-pub(super) fn need_fields(
-    c: &Checker,
-    names: &std::collections::HashMap<String, usize>,
-    track: &[Track],
-    body: &str,
-    fields: &[Field],
-    at: &str,
-) -> Result<(), SceneError> {
-    let b = names
-        .get(body)
-        .copied()
-        .ok_or_else(|| c.err(at, format!("no sphere is named {}", shown(body))))?;
-    let have: Vec<Field> = track
-        .iter()
-        .filter(|t| t.body == b)
-        .flat_map(|t| t.fields.iter().copied())
-        .collect();
-    let missing: Vec<&str> = fields
-        .iter()
-        .filter(|f| !have.contains(f))
-        .map(|f| f.name())
-        .collect();
-    if missing.is_empty() {
-        Ok(())
-    } else {
-        Err(c.err(
-            at,
-            format!(
-                "this summary needs {} tracked with field(s) {} in output.track",
-                shown(body),
-                missing.join(", ")
-            ),
-        ))
-    }
-}
-
-pub(super) struct Checker<'a> {
-    file: &'a Path,
-}
-
-impl Checker<'_> {
-    pub(super) fn err(&self, field: impl Into<String>, message: impl Into<String>) -> SceneError {
-        SceneError {
-            file: self.file.to_path_buf(),
-            field: field.into(),
-            message: message.into(),
-        }
-    }
-    pub(super) fn finite(&self, field: &str, v: f64) -> Result<f64, SceneError> {
-        if v.is_finite() {
-            Ok(v)
-        } else {
-            Err(self.err(field, format!("must be a finite number, got {}", Num(v))))
-        }
-    }
-    pub(super) fn positive(&self, field: &str, v: f64, unit: &str) -> Result<f64, SceneError> {
-        if v.is_finite() && v > 0.0 {
-            Ok(v)
-        } else {
-            Err(self.err(
-                field,
-                format!("must be > 0 {unit} and finite, got {}", Num(v)).replace("  ", " "),
-            ))
-        }
-    }
-    pub(super) fn non_negative(&self, field: &str, v: f64, unit: &str) -> Result<f64, SceneError> {
-        if v.is_finite() && v >= 0.0 {
-            Ok(v)
-        } else {
-            Err(self.err(
-                field,
-                format!("must be ≥ 0 {unit} and finite, got {}", Num(v)).replace("  ", " "),
-            ))
-        }
-    }
-    /// A name of something in the scene: see [`super::text::NAME_PATTERN`].
-    pub(super) fn name(&self, field: &str, s: &str) -> Result<(), SceneError> {
-        check_name(s).map_err(|m| self.err(field, m))
-    }
-    pub(super) fn vec3(&self, field: &str, v: Vec3) -> Result<Vector3<f64>, SceneError> {
-        for (i, c) in v.iter().enumerate() {
-            self.finite(&format!("{field}[{i}]"), *c)?;
-        }
-        Ok(Vector3::from(v))
     }
 }
 
@@ -347,11 +68,11 @@ fn check_dt(
     field: &str,
     dt: f64,
     st: &Stability,
-    policy: crate::guards::OnViolation,
+    policy: OnViolation,
 ) -> Result<(), SceneError> {
     c.positive(field, dt, "s")?;
     match (st.refusal(dt), policy) {
-        (Some(why), crate::guards::OnViolation::Error) => Err(c.err(
+        (Some(why), OnViolation::Error) => Err(c.err(
             field,
             format!(
                 "{why} (checks.stable_step = \"warn\" accepts it, to watch the run-time guards)"
@@ -405,7 +126,7 @@ pub(super) fn validate(
     )?;
     // Time: the stable step of every mode, from the rules' lightest pairs and the contacts at
     // t = 0.
-    let stability = crate::stability::estimate(&crate::stability::Input {
+    let stability = super::stability::estimate(&super::stability::Input {
         spheres: &bodies.spheres,
         planes: &planes,
         rules: &table.rules,
@@ -416,7 +137,7 @@ pub(super) fn validate(
     let (dt, steps) = time_steps(&c, &f, &stability)?;
     let track = tracks(&c, &f, &bodies)?;
     let summary = summary(&c, &f, &bodies, &planes, &track, &table)?;
-    tolerance::check_format(&c, &f.tolerances)?;
+    resolve::check_format(&c, &f.tolerances)?;
     let specimen = specimen(&c, &f, &planes)?;
     check_ensemble(&c, &f)?;
     check_servo(&c, &f)?;
@@ -450,12 +171,13 @@ pub(super) fn validate(
         guards,
         tolerances: Vec::new(),
         ensemble: None,
-        file: f,
+        duration: f.time.duration,
+        stable_step: f.checks.stable_step,
     };
     // Last: the names a tolerance may use are the finished scene's metrics and columns.
-    setup.tolerances = tolerance::resolve(&setup.file.tolerances, &setup, path)?;
-    setup.ensemble = match &setup.file.ensemble {
-        Some(en) => Some(tolerance::resolve_ensemble(en, &setup, path)?),
+    setup.tolerances = resolve::resolve(&f.tolerances, &setup, path)?;
+    setup.ensemble = match &f.ensemble {
+        Some(en) => Some(resolve::resolve_ensemble(en, &setup, path)?),
         None => None,
     };
     Ok(setup)
@@ -1162,7 +884,7 @@ fn check_initial_overlaps(
     let packed_lines = &bodies.packed_lines;
     let positions: Vec<Vector3<f64>> = spheres.iter().map(|s| s.position).collect();
     let radii: Vec<f64> = spheres.iter().map(|s| s.radius).collect();
-    for (i, j) in crate::dem::broad::overlapping_pairs(&positions, &radii) {
+    for (i, j) in crate::pairs::overlapping_pairs(&positions, &radii) {
         let d = (positions[j] - positions[i]).norm();
         let delta = radii[i] + radii[j] - d;
         let rmin = radii[i].min(radii[j]);
@@ -1692,7 +1414,7 @@ fn biaxial_summary(
 
 /// The `[checks]` thresholds of the run-time guards, each within the range where it means
 /// something.
-fn guard_thresholds(c: &Checker, k: &ChecksSpec) -> Result<crate::guards::Thresholds, SceneError> {
+fn guard_thresholds(c: &Checker, k: &ChecksSpec) -> Result<Thresholds, SceneError> {
     let range = |key: &str, v: f64, lo: f64, hi: f64, lo_open: bool, what: &str| {
         let ok = v.is_finite() && (if lo_open { v > lo } else { v >= lo }) && v <= hi;
         if ok {
@@ -1705,7 +1427,7 @@ fn guard_thresholds(c: &Checker, k: &ChecksSpec) -> Result<crate::guards::Thresh
             ))
         }
     };
-    Ok(crate::guards::Thresholds {
+    Ok(Thresholds {
         on_violation: k.on_violation,
         max_energy_growth: range(
             "max_energy_growth",

@@ -3,12 +3,23 @@
 //! (the tolerance, where each side came from, the row-by-row differences of a column).
 
 use super::stats::{mean_sd, student_quantile};
-use super::Obtained;
 use crate::compare::{align, column_diff, first_exceeding, within};
 use crate::engine::EngineId;
 use crate::reference::Source;
 use crate::scene::tolerance::{Criterion, Ladder, Tolerance};
+use crate::summary::Summary;
+use crate::trace::Trace;
 use std::fmt;
+
+/// One engine's results for a case, and where they came from.
+#[derive(Debug, Clone)]
+pub struct Obtained {
+    pub engine: EngineId,
+    pub source: Source,
+    pub version: String,
+    pub trace: Trace,
+    pub summary: Summary,
+}
 
 /// Where a check's two sides came from.
 #[derive(Debug, Clone, PartialEq)]

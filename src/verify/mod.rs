@@ -10,7 +10,7 @@
 mod check;
 mod stats;
 
-pub use check::{check, order, seed_means, Check, CheckSource, Detail, Differences};
+pub use check::{check, order, seed_means, Check, CheckSource, Detail, Differences, Obtained};
 pub use stats::student_quantile;
 
 use crate::analytic::{drop_params, metrics as analytic_metrics};
@@ -26,16 +26,6 @@ use crate::trace::Trace;
 use rayon::prelude::*;
 use std::collections::BTreeMap;
 use std::path::Path;
-
-/// One engine's results for a case, and where they came from.
-#[derive(Debug, Clone)]
-pub struct Obtained {
-    pub engine: EngineId,
-    pub source: Source,
-    pub version: String,
-    pub trace: Trace,
-    pub summary: Summary,
-}
 
 /// A declared check the chosen engines did not allow.
 #[derive(Debug, Clone, PartialEq)]

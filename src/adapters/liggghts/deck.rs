@@ -7,7 +7,7 @@
 use super::ENGINE;
 use crate::adapters::quote::{liggghts_comment, shell_word};
 use crate::adapters::{num, Generated};
-use crate::dem::model::{reduced_mass, ContactRule, Damping};
+use crate::contact::{reduced_mass, ContactRule, Damping};
 use crate::error::{Error, Result};
 use crate::scene::{
     HistoryAtStep0, HistoryUpdate, RollingHistory, Setup, WallRollingSpin, WallTorqueArm,

@@ -13,8 +13,8 @@ use super::deck;
 use super::plan::{Plan, Quantity};
 use super::ENGINE;
 use crate::adapters::{num, Generated};
-use crate::dem::hertz::DampingSource;
-use crate::dem::model::Damping;
+use crate::contact::Damping;
+use crate::contact::DampingSource;
 use crate::error::{Error, Result};
 use crate::scene::Setup;
 use std::fmt::Write as _;
@@ -275,7 +275,7 @@ pub(super) fn render(setup: &Setup, plan: &Plan) -> Generated {
         while text[to..].starts_with("#   types") {
             to += text[to..].find('\n').map_or(text.len() - to, |k| k + 1);
         }
-        let lines: String = crate::dem::hertz::describe(&setup.rules)
+        let lines: String = crate::contact::describe(&setup.rules)
             .iter()
             .map(|l| format!("#   {}\n", crate::adapters::quote::liggghts_comment(l)))
             .collect();

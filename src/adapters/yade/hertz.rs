@@ -11,8 +11,8 @@
 //! a new contact from zero shear, so a small runner zeroes the shear of every separated pair.
 
 use super::{exact_angle, min_values, unsupported, MaterialValues};
-use crate::dem::hertz::DampingSource;
-use crate::dem::model::{ContactRule, Damping};
+use crate::contact::DampingSource;
+use crate::contact::{ContactRule, Damping};
 use crate::error::Result;
 use crate::scene::Setup;
 
@@ -188,7 +188,7 @@ pub(super) fn render_materials(
         s,
         "# The Hertz rules (the core's values, which YADE's Ip2 mixes alike):",
     );
-    for d in crate::dem::hertz::describe(rules) {
+    for d in crate::contact::describe(rules) {
         super::line(s, &format!("#   {}", super::python_comment(&d)));
     }
     super::line(s, "MATERIAL_KIND = 'mindlin'");

@@ -11,7 +11,7 @@ use super::{
     engine_error, failure_text, num, process, run_error, AdapterOptions, ExternalRun, Generated,
 };
 use super::{ContactLog, Provenance, WorkDir};
-use crate::dem::model::{ContactRule, Damping};
+use crate::contact::{ContactRule, Damping};
 use crate::error::{Error, Result};
 use crate::scene::{
     Conventions, Field, HistoryAtStep0, HistoryUpdate, MindlinSpring, RollingHistory, Setup,
@@ -874,7 +874,7 @@ fn material_values(
     // A pair without a tangential slot gets friction angle 0 below (the minimum of its two
     // materials' is 0), which caps its shear force at 0 whatever k_s and c_s it mixes: only
     // the pairs with a slot constrain them.
-    let tlist = |f: &dyn Fn(&crate::dem::model::Tangential) -> f64| -> Vec<(usize, usize, f64)> {
+    let tlist = |f: &dyn Fn(&crate::contact::Tangential) -> f64| -> Vec<(usize, usize, f64)> {
         pairs
             .iter()
             .filter_map(|(a, b, r, _, _)| r.tangential.map(|t| (*a, *b, f(&t))))

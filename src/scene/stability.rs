@@ -17,8 +17,11 @@
 //! - and, warning-level only, a bound for the densest packing the radii allow
 //!   ([`Densest`]): configurations change during a run.
 
-use crate::dem::model::{reduced_mass, rolling_radius, ContactRule, Damping};
-use crate::scene::{Conventions, Plane, Sphere, SplitMix64, WallRollingSpin, WallTorqueArm};
+use super::bodies::{Plane, Sphere};
+use super::format::{Conventions, WallRollingSpin, WallTorqueArm};
+use super::grid::SplitMix64;
+use super::text::Num;
+use crate::contact::{reduced_mass, rolling_radius, ContactRule, Damping};
 use nalgebra::{Matrix4, SymmetricEigen, Vector3};
 
 type V3 = Vector3<f64>;
@@ -285,7 +288,7 @@ impl Stability {
         Some(format!(
             "dt = {} s {what} ({}, ω = {:.4e} rad/s, {}); allowed range 0 < dt < {stable:.6e} \
              s{crit} (docs/physics.md, Stable time step)",
-            crate::scene::Num(dt),
+            Num(dt),
             m.bound_text(),
             m.omega,
             m.source
@@ -306,7 +309,7 @@ impl Stability {
                      that mode (velocity Verlet's (ω·dt/2)²/(1 − (ω·dt/2)²) at ω·dt = {:.3}), \
                      half a period of it spanning {:.1} steps, and a damped rebound can gain \
                      energy (restitution above 1 measured from 0.565 of the stable step on)",
-                    crate::scene::Num(dt),
+                    Num(dt),
                     dt / stable,
                     m.kind.name(),
                     m.bound_text(),
@@ -325,7 +328,7 @@ impl Stability {
                     d.contacts_per_sphere,
                     d.limit,
                     d.omega,
-                    crate::scene::Num(dt)
+                    Num(dt)
                 ));
             }
         }
@@ -531,7 +534,7 @@ fn links_at_t0(input: &Input) -> (Vec<Link>, Vec<usize>) {
         .map(|s| s.radius * (1.0 + TOUCH_TOLERANCE))
         .collect();
     let mut pairs = Vec::new();
-    crate::dem::broad::touching_pairs(&pos, &inflated, &mut pairs);
+    crate::pairs::touching_pairs(&pos, &inflated, &mut pairs);
     let mut block = vec![usize::MAX; s.len()];
     let mut owner = Vec::new();
     let mut block_of = |i: usize, owner: &mut Vec<usize>| -> Option<usize> {

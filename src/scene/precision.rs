@@ -5,7 +5,7 @@
 //! drop-damped moved by X ends up off by 60–200 × ε·X in z over 8 s (1.3e-6 m and 1.1e-4 m/s
 //! at X = 1e8 m, where ε·X leaves 4.8 digits of the static overlap).
 
-use crate::scene::Setup;
+use super::setup::Setup;
 
 /// Fewer digits than this of the smallest contact scale is warned about. The accumulated
 /// round-off measured is ≤ 200 ulp of the position (10^2.3), so 6 digits hold it below 2e-4 of
@@ -88,7 +88,7 @@ pub fn losses(setup: &Setup) -> Vec<Loss> {
     let pos: Vec<_> = setup.spheres.iter().map(|s| s.position).collect();
     let rad: Vec<_> = setup.spheres.iter().map(|s| s.radius).collect();
     let mut touching = vec![false; pos.len()];
-    for (i, j) in crate::dem::broad::overlapping_pairs(&pos, &rad) {
+    for (i, j) in crate::pairs::overlapping_pairs(&pos, &rad) {
         touching[i] = true;
         touching[j] = true;
     }

@@ -76,7 +76,7 @@ fn a_scene_far_from_the_origin_is_warned_about() {
     let far = moved(1e8).warnings();
     assert_eq!(far.len(), 1, "{far:?}");
     for want in [
-        "sphere `ball`",
+        "sphere 0 (`ball`)",
         "1.000e8 m from the origin",
         "keeps 4.8 digits of its static overlap",
     ] {

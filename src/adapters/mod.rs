@@ -16,7 +16,7 @@ pub mod yade;
 
 use crate::contact::Damping;
 use crate::error::{Error, Result};
-use crate::scene::{Conventions, Setup, TouchAtZero};
+use crate::scene::{Body, Conventions, Setup, TouchAtZero};
 use crate::trace::Trace;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -42,17 +42,15 @@ pub fn conventions_of(engine: crate::engine::Engine, scene: Conventions) -> Opti
 pub fn touch_at_zero_declared(setup: &Setup, engine_rule: TouchAtZero) -> Option<String> {
     let scene_rule = setup.conventions.touch_at_zero;
     let damped = |a: usize, b: usize| setup.rule(a, b).is_some_and(|r| r.damping != Damping::None);
-    let called = |k: usize| match &setup.spheres[k].name {
-        Some(n) => format!("`{n}`"),
-        None => format!("sphere {k}"),
-    };
+    let called = |k: usize| Body::Sphere(k).describe(setup);
     let mut differ = Vec::new();
     if engine_rule.plane_touches(0.0) != scene_rule.plane_touches(0.0) {
-        for p in &setup.planes {
+        for (pi, p) in setup.planes.iter().enumerate() {
             for (k, sp) in setup.spheres.iter().enumerate() {
                 let delta = sp.radius - (sp.position - p.point).dot(&p.normal);
                 if delta == 0.0 && damped(sp.material, p.material) {
-                    differ.push(format!("{} on plane `{}`", called(k), p.name));
+                    let on = Body::Plane(pi).describe(setup);
+                    differ.push(format!("{} on {on}", called(k)));
                 }
             }
         }

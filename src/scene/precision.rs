@@ -5,7 +5,7 @@
 //! drop-damped moved by X ends up off by 60–200 × ε·X in z over 8 s (1.3e-6 m and 1.1e-4 m/s
 //! at X = 1e8 m, where ε·X leaves 4.8 digits of the static overlap).
 
-use super::setup::Setup;
+use super::setup::{Body, Setup};
 
 /// Fewer digits than this of the smallest contact scale is warned about. The accumulated
 /// round-off measured is ≤ 200 ulp of the position (10^2.3), so 6 digits hold it below 2e-4 of
@@ -73,10 +73,7 @@ fn scales(
 /// Every sphere and plane below [`MIN_DIGITS`], worst first.
 pub fn losses(setup: &Setup) -> Vec<Loss> {
     let mut out = Vec::new();
-    let name = |i: usize| match &setup.spheres[i].name {
-        Some(n) => format!("sphere `{n}`"),
-        None => format!("sphere {i}"),
-    };
+    let name = |i: usize| Body::Sphere(i).describe(setup);
     // Materials something in the scene is made of: only their rules can form a contact.
     let mut present = vec![false; setup.materials.len()];
     for m in setup.spheres.iter().map(|s| s.material) {

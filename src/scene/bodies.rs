@@ -121,3 +121,84 @@ pub struct Stage {
     pub friction: Vec<(usize, f64)>,
     pub until: UntilSpec,
 }
+
+/// A pair of materials whose bodies can touch in the scene: two spheres (of one material, only
+/// where it has two), or a sphere and a plane (`plane`, whose material is `b`). Every such pair
+/// needs a contact rule, and these are the only pairs an engine's mapping has to cover.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct MaterialPair {
+    pub a: usize,
+    pub b: usize,
+    pub plane: Option<usize>,
+}
+
+/// Every [`MaterialPair`] of the scene: the sphere–sphere pairs by (a, b), then per plane the
+/// sphere materials that can meet it. The one enumeration validation (a rule for each), the
+/// stable step (its lightest pairs) and the adapters (what to map) share.
+pub fn material_pairs(
+    n_materials: usize,
+    spheres: &[Sphere],
+    planes: &[Plane],
+) -> Vec<MaterialPair> {
+    let mut count = vec![0usize; n_materials];
+    for s in spheres {
+        count[s.material] += 1;
+    }
+    let mut out = Vec::new();
+    for a in 0..n_materials {
+        for b in a..n_materials {
+            if count[a] > 0 && count[b] > 0 && (a != b || count[a] >= 2) {
+                out.push(MaterialPair { a, b, plane: None });
+            }
+        }
+    }
+    for (i, pl) in planes.iter().enumerate() {
+        for (a, _) in count.iter().enumerate().filter(|(_, &n)| n > 0) {
+            out.push(MaterialPair {
+                a,
+                b: pl.material,
+                plane: Some(i),
+            });
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sphere(material: usize) -> Sphere {
+        Sphere {
+            name: None,
+            material,
+            radius: 0.1,
+            mass: 1.0,
+            position: Vector3::zeros(),
+            velocity: Vector3::zeros(),
+            spin: Vector3::zeros(),
+            fixed: false,
+        }
+    }
+
+    /// A lone sphere of a material meets no sphere of its own material; a material without
+    /// spheres meets nothing; every plane meets every material that has spheres.
+    #[test]
+    fn pairs_that_can_touch() {
+        let spheres = [sphere(0), sphere(1), sphere(1)];
+        let plane = Plane {
+            name: "floor".into(),
+            material: 2,
+            point: Vector3::zeros(),
+            normal: Vector3::z(),
+        };
+        let pairs: Vec<_> = material_pairs(4, &spheres, &[plane])
+            .into_iter()
+            .map(|p| (p.a, p.b, p.plane))
+            .collect();
+        assert_eq!(
+            pairs,
+            [(0, 1, None), (1, 1, None), (0, 2, Some(0)), (1, 2, Some(0))]
+        );
+    }
+}

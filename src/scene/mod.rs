@@ -24,8 +24,8 @@ pub use format::{
 };
 pub use grid::SplitMix64;
 pub use setup::{
-    Body, Material, Plane, ResolvedSummary, Setup, Specimen, Sphere, Stage, Thresholds, Track,
-    WallControl,
+    Body, Material, MaterialPair, Plane, ResolvedSummary, Setup, Specimen, Sphere, Stage,
+    Thresholds, Track, WallControl,
 };
 pub use text::{check_name, shown, Num, NAME_PATTERN};
 pub use tolerance::{Criterion, Subject, Tolerance};

@@ -2,7 +2,7 @@
 //! nothing here checks anything.
 
 pub use super::bodies::{
-    Material, Plane, ResolvedSummary, Specimen, Sphere, Stage, Track, WallControl,
+    Material, MaterialPair, Plane, ResolvedSummary, Specimen, Sphere, Stage, Track, WallControl,
 };
 use super::format::{
     Conventions, Integrator, OnViolation, ServoSpec, DEFAULT_MAX_CONTACT_GAIN,
@@ -77,6 +77,11 @@ impl Setup {
                 Some(over.iter().find(|(j, _)| *j == i).map_or(base, |o| o.1))
             })
             .collect()
+    }
+
+    /// The pairs of materials whose bodies can touch ([`super::bodies::material_pairs`]).
+    pub fn material_pairs(&self) -> Vec<MaterialPair> {
+        super::bodies::material_pairs(self.materials.len(), &self.spheres, &self.planes)
     }
 
     pub fn rule(&self, ma: usize, mb: usize) -> Option<&ContactRule> {

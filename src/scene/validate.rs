@@ -1,5 +1,6 @@
 //! Scene validation: from the file as written to a [`Setup`] the engines can trust.
 
+use super::bodies::material_pairs;
 use super::checker::{need_fields, Checker};
 use super::format::UntilSpec;
 use super::format::*;
@@ -766,14 +767,8 @@ fn pair_classes(
     rule_index: &[Vec<Option<usize>>],
 ) -> Result<Vec<PairClass>, SceneError> {
     let nm = materials.len();
-    let mut used = vec![false; nm];
-    for s in spheres {
-        used[s.material] = true;
-    }
     let mut lightest = vec![(f64::INFINITY, f64::INFINITY); nm]; // two lightest masses
-    let mut count = vec![0usize; nm];
     for s in spheres {
-        count[s.material] += 1;
         let l = &mut lightest[s.material];
         if s.mass < l.0 {
             l.1 = l.0;
@@ -782,7 +777,6 @@ fn pair_classes(
             l.1 = s.mass;
         }
     }
-    let mut classes: Vec<PairClass> = Vec::new();
     let min_radius = |mat: usize| {
         spheres
             .iter()
@@ -790,75 +784,47 @@ fn pair_classes(
             .map(|s| s.radius)
             .fold(f64::INFINITY, f64::min)
     };
-    for a in 0..nm {
-        for b in a..nm {
-            if !used[a] || !used[b] || (a == b && count[a] < 2) {
-                continue;
-            }
-            // Material names passed `check_name`: short, nothing to escape.
-            let k = rule_index[a][b].ok_or_else(|| {
-                c.err(
-                    "contacts",
-                    format!(
-                        "no contact rule between materials `{}` and `{}` (sphere–sphere); add a \
-                         [[contacts]] entry with between = [\"{}\", \"{}\"]",
-                        materials[a].name, materials[b].name, materials[a].name, materials[b].name
-                    ),
-                )
-            })?;
-            let (ma, mb) = if a == b {
-                lightest[a]
-            } else {
-                (lightest[a].0, lightest[b].0)
-            };
-            let r = min_radius(a).min(min_radius(b));
-            classes.push(PairClass {
-                rule: k,
-                label: format!(
-                    "contacts[{k}] `{}`–`{}`, sphere–sphere",
-                    materials[a].name, materials[b].name
-                ),
-                m_a: ma,
-                m_b: Some(mb),
-                r,
-            });
-        }
-    }
+    let mut classes: Vec<PairClass> = Vec::new();
     // One class per pair of materials: planes of one material give the same modes.
     let mut plane_pairs = std::collections::HashSet::new();
-    for (i, pl) in planes.iter().enumerate() {
-        for a in 0..nm {
-            if !used[a] {
-                continue;
-            }
-            let k = rule_index[a][pl.material].ok_or_else(|| {
-                c.err(
-                    format!("planes[{i}].material"),
-                    format!(
-                        "no contact rule between materials `{}` and `{}` (sphere–plane `{}`); \
-                             add a [[contacts]] entry with between = [\"{}\", \"{}\"]",
-                        materials[a].name,
-                        materials[pl.material].name,
-                        pl.name,
-                        materials[a].name,
-                        materials[pl.material].name
-                    ),
-                )
-            })?;
-            if !plane_pairs.insert((a, pl.material)) {
-                continue;
-            }
-            classes.push(PairClass {
-                rule: k,
-                label: format!(
-                    "contacts[{k}] `{}`–`{}`, sphere–plane `{}`",
-                    materials[a].name, materials[pl.material].name, pl.name
+    for MaterialPair { a, b, plane } in material_pairs(nm, spheres, planes) {
+        let (an, bn) = (&materials[a].name, &materials[b].name);
+        // Material names passed `check_name`: short, nothing to escape.
+        let (field, kind) = match plane {
+            None => ("contacts".to_string(), "sphere–sphere".to_string()),
+            Some(i) => (
+                format!("planes[{i}].material"),
+                format!("sphere–plane `{}`", planes[i].name),
+            ),
+        };
+        let k = rule_index[a][b].ok_or_else(|| {
+            c.err(
+                field,
+                format!(
+                    "no contact rule between materials `{an}` and `{bn}` ({kind}); add a \
+                     [[contacts]] entry with between = [\"{an}\", \"{bn}\"]"
                 ),
-                m_a: lightest[a].0,
-                m_b: None,
-                r: min_radius(a),
-            });
+            )
+        })?;
+        if plane.is_some() && !plane_pairs.insert((a, b)) {
+            continue;
         }
+        let (m_a, m_b, r) = match plane {
+            None if a == b => (lightest[a].0, Some(lightest[a].1), min_radius(a)),
+            None => (
+                lightest[a].0,
+                Some(lightest[b].0),
+                min_radius(a).min(min_radius(b)),
+            ),
+            Some(_) => (lightest[a].0, None, min_radius(a)),
+        };
+        classes.push(PairClass {
+            rule: k,
+            label: format!("contacts[{k}] `{an}`–`{bn}`, {kind}"),
+            m_a,
+            m_b,
+            r,
+        });
     }
     Ok(classes)
 }

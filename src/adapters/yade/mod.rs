@@ -456,45 +456,32 @@ fn unsupported(setup: &Setup, why: impl Into<String>) -> Error {
     }
 }
 
-/// The pairs of materials that can touch, with the rule and the reduced mass of each (None if
-/// the spheres of the pair differ in mass).
-fn touching_pairs(setup: &Setup) -> Vec<(usize, usize, ContactRule, Option<f64>, bool)> {
-    let nm = setup.materials.len();
-    let masses = |m: usize| -> Vec<f64> {
-        setup
+/// The pairs of materials that can touch ([`Setup::material_pairs`]), each with its rule and,
+/// where every sphere of both materials has one mass, its reduced mass (YADE's dashpot mapping
+/// needs one), in material order with a material's planes after its sphere pairs.
+fn touching_pairs(setup: &Setup) -> Vec<TouchingPair> {
+    let uniform = |m: usize| -> Option<f64> {
+        let mut masses = setup
             .spheres
             .iter()
             .filter(|s| s.material == m)
-            .map(|s| s.mass)
-            .collect()
+            .map(|s| s.mass);
+        let first = masses.next()?;
+        masses.all(|x| x == first).then_some(first)
     };
-    let uniform = |v: &[f64]| v.first().filter(|&&f| v.iter().all(|&x| x == f)).copied();
-    let mut out = Vec::new();
-    for a in 0..nm {
-        let ma = masses(a);
-        if ma.is_empty() {
-            continue;
-        }
-        for b in a..nm {
-            let mb = masses(b);
-            if (a == b && ma.len() < 2) || mb.is_empty() {
-                continue;
-            }
-            if let Some(r) = setup.rule(a, b) {
-                let m_eff = match (uniform(&ma), uniform(&mb)) {
-                    (Some(x), Some(y)) => Some(x * y / (x + y)),
-                    _ => None,
-                };
-                out.push((a, b, *r, m_eff, false));
-            }
-        }
-        for p in &setup.planes {
-            if let Some(r) = setup.rule(a, p.material) {
-                out.push((a, p.material, *r, uniform(&ma), true));
-            }
-        }
-    }
-    out
+    let mut pairs = setup.material_pairs();
+    pairs.sort_by_key(|p| p.a);
+    pairs
+        .into_iter()
+        .filter_map(|p| {
+            let r = *setup.rule(p.a, p.b)?;
+            let m_eff = match p.plane {
+                Some(_) => uniform(p.a),
+                None => uniform(p.a).zip(uniform(p.b)).map(|(x, y)| x * y / (x + y)),
+            };
+            Some((p.a, p.b, r, m_eff, p.plane.is_some()))
+        })
+        .collect()
 }
 
 fn axis_of(n: &nalgebra::Vector3<f64>) -> Option<(usize, i32)> {

@@ -10,9 +10,8 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-fn in_ci() -> bool {
-    std::env::var_os("CI").is_some()
-}
+mod common;
+use common::in_ci;
 
 /// A canonical case's text without its tolerances (they name engines and metrics the variants
 /// do not keep).

@@ -13,6 +13,9 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+mod common;
+use common::in_ci;
+
 fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_crossdem"))
 }
@@ -239,10 +242,6 @@ fn fast_canonical_cases_run_clean_with_margin() {
         let steps = w["steps_per_contact"].as_f64().unwrap();
         assert!(steps >= 100.0, "{case}: {steps} steps per contact");
     }
-}
-
-fn in_ci() -> bool {
-    std::env::var_os("CI").is_some_and(|v| !v.is_empty() && v != "false" && v != "0")
 }
 
 /// Whether an engine can run here; absent, say so loudly (and fail under CI).

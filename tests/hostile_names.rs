@@ -25,9 +25,8 @@ use crossdem::trace::Trace;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-fn in_ci() -> bool {
-    std::env::var_os("CI").is_some()
-}
+mod common;
+use common::in_ci;
 
 /// Scene names without a `/` (a work directory can carry them), whose markers land in the
 /// engine's working directory: the Python one builds its absolute path with `chr(47)`.

@@ -7,61 +7,23 @@ use crossdem::adapters::{liggghts, AdapterOptions};
 use crossdem::cases;
 use crossdem::compare::{align, column_diff};
 use crossdem::reference::{live_or_stored, Source};
-use crossdem::run::{run_core, Engine, RunOptions};
+use crossdem::run::Engine;
 use crossdem::scene::{self, SceneFile, Setup};
 use crossdem::trace::Trace;
 use crossdem::Error;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-fn reference_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("reference")
-}
+mod common;
+use common::{case_file, core_trace, engine_trace, in_ci, opts, reference_root};
 
-fn opts(adapter: AdapterOptions) -> RunOptions {
-    RunOptions {
-        adapter,
-        ..Default::default()
-    }
-}
-
-fn in_ci() -> bool {
-    std::env::var_os("CI").is_some()
+fn liggghts_trace(setup: &Setup, adapter: AdapterOptions) -> (Trace, Source) {
+    engine_trace(setup, Engine::Liggghts, adapter)
 }
 
 /// Whether LIGGGHTS can run here; in CI it must.
 fn liggghts_here(what: &str) -> bool {
-    match liggghts::locate(&AdapterOptions::from_env()) {
-        Ok(_) => true,
-        Err(e) => {
-            assert!(!in_ci(), "CI must have LIGGGHTS ({what}): {e}");
-            eprintln!("!!! LIGGGHTS NOT FOUND: {what} not run ({e})");
-            false
-        }
-    }
-}
-
-fn case_file(name: &str) -> SceneFile {
-    let c = cases::find(name).unwrap();
-    scene::parse_file(c.text, Path::new(c.file)).unwrap()
-}
-
-/// The LIGGGHTS trace of a case and where it came from.
-fn liggghts_trace(setup: &Setup, adapter: AdapterOptions) -> (Trace, Source) {
-    let o = live_or_stored(setup, Engine::Liggghts, &opts(adapter), &reference_root()).unwrap();
-    eprintln!(
-        "=== {}: LIGGGHTS trace source: {} ===",
-        setup.name, o.source
-    );
-    if let Source::Stored { reason } = &o.source {
-        assert!(!in_ci(), "CI must run LIGGGHTS live, but: {reason}");
-        eprintln!("!!! LIGGGHTS NOT RUN LIVE for {}: {reason}", setup.name);
-    }
-    (o.trace, o.source)
-}
-
-fn core_trace(setup: &Setup) -> Trace {
-    run_core(setup, &RunOptions::default()).unwrap().0
+    common::have("liggghts", what)
 }
 
 fn peak(t: &Trace, column: &str) -> f64 {

@@ -11,9 +11,8 @@ use crossdem::scene::{self, Setup};
 use crossdem::trace::Trace;
 use std::path::Path;
 
-fn in_ci() -> bool {
-    std::env::var_os("CI").is_some()
-}
+mod common;
+use common::in_ci;
 
 fn scene(edit: impl FnOnce(&mut scene::SceneFile)) -> Setup {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/scenes/staged.toml");

@@ -6,12 +6,11 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 
+mod common;
+use common::in_ci;
+
 fn crossdem() -> Command {
     Command::new(env!("CARGO_BIN_EXE_crossdem"))
-}
-
-fn in_ci() -> bool {
-    std::env::var_os("CI").is_some()
 }
 
 fn text(o: &Output) -> String {

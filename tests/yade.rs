@@ -6,41 +6,18 @@ use crossdem::adapters::{yade, AdapterOptions};
 use crossdem::cases;
 use crossdem::compare::{align, column_diff};
 use crossdem::reference::{live_or_stored, Source};
-use crossdem::run::{run_core, Engine, RunOptions};
+use crossdem::run::Engine;
 use crossdem::scene::Setup;
 use crossdem::trace::Trace;
 use crossdem::Error;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Duration;
 
-fn reference_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("reference")
-}
+mod common;
+use common::{core_trace, engine_trace, opts, reference_root};
 
-fn opts(adapter: AdapterOptions) -> RunOptions {
-    RunOptions {
-        adapter,
-        ..Default::default()
-    }
-}
-
-/// The YADE trace of a case and where it came from.
 fn yade_trace(setup: &Setup, adapter: AdapterOptions) -> (Trace, Source) {
-    let o = live_or_stored(setup, Engine::Yade, &opts(adapter), &reference_root()).unwrap();
-    let (trace, source) = (o.trace, o.source);
-    eprintln!("=== {}: YADE trace source: {source} ===", setup.name);
-    if let Source::Stored { reason } = &source {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI must run YADE live, but: {reason}"
-        );
-        eprintln!("!!! YADE NOT RUN LIVE for {}: {reason}", setup.name);
-    }
-    (trace, source)
-}
-
-fn core_trace(setup: &Setup) -> Trace {
-    run_core(setup, &RunOptions::default()).unwrap().0
+    engine_trace(setup, Engine::Yade, adapter)
 }
 
 /// Step-by-step agreement of a drop: z(t) and the contact force over the whole run.

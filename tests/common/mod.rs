@@ -1,13 +1,54 @@
-//! Helpers the drop tests share (`mod common;` in each test binary that needs them).
+//! Helpers the test binaries share (`mod common;` in each that needs them): the CI rule for a
+//! missing engine, engine traces live or stored, the canonical cases as files, the drop metrics.
 #![allow(dead_code)] // each test binary uses its own subset
 
+use crossdem::adapters::AdapterOptions;
 use crossdem::analytic::drop::DropSolution;
 use crossdem::cases;
-use crossdem::run::{drop_params, run_core, RunOptions};
+use crossdem::reference::{live_or_stored, Source};
+use crossdem::run::{drop_params, run_core, Engine, RunOptions};
 use crossdem::scene::{self, SceneFile, Setup};
 use crossdem::summary::Summary;
+use crossdem::trace::Trace;
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+/// Whether this is CI's run (`.ci/run` sets CI=true): there a missing engine, or an engine
+/// trace taken from `reference/` instead of a live run, fails the test instead of skipping.
+pub fn in_ci() -> bool {
+    std::env::var_os("CI").is_some_and(|v| !v.is_empty() && v != "false" && v != "0")
+}
+
+/// The stored engine references.
+pub fn reference_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("reference")
+}
+
+/// Run options with the adapter's settings and nothing else changed.
+pub fn opts(adapter: AdapterOptions) -> RunOptions {
+    RunOptions {
+        adapter,
+        ..Default::default()
+    }
+}
+
+/// The core's trace of a scene.
+pub fn core_trace(setup: &Setup) -> Trace {
+    run_core(setup, &RunOptions::default()).unwrap().0
+}
+
+/// An external engine's trace of a case, live where it is installed and stored otherwise, and
+/// where it came from; a stored one says so loudly, and under CI fails the test.
+pub fn engine_trace(setup: &Setup, engine: Engine, adapter: AdapterOptions) -> (Trace, Source) {
+    let o = live_or_stored(setup, engine, &opts(adapter), &reference_root()).unwrap();
+    let who = format!("{engine:?}").to_uppercase();
+    eprintln!("=== {}: {who} trace source: {} ===", setup.name, o.source);
+    if let Source::Stored { reason } = &o.source {
+        assert!(!in_ci(), "CI must run {who} live, but: {reason}");
+        eprintln!("!!! {who} NOT RUN LIVE for {}: {reason}", setup.name);
+    }
+    (o.trace, o.source)
+}
 
 /// A canonical case's scene file, parsed but not validated (to be edited).
 pub fn case_file(name: &str) -> SceneFile {
@@ -44,10 +85,7 @@ pub fn have(engine: &str, what: &str) -> bool {
     match found {
         Ok(()) => true,
         Err(e) => {
-            assert!(
-                std::env::var_os("CI").is_none(),
-                "CI must have {engine}: {e}"
-            );
+            assert!(!in_ci(), "CI must have {engine}: {e}");
             eprintln!(
                 "!!! {} NOT FOUND: {what} is SKIPPED here ({e})",
                 engine.to_uppercase()

@@ -52,20 +52,20 @@ const SPHERE_BLOCK: usize = 512;
 /// the thread count; large enough that a block is worth a hand-off between threads.
 const BLOCK: usize = 256;
 
-/// A block's energy and the guards' worst values over it, in contact order.
+/// The overlap and turn guards' worst values over some contacts, and which contacts (an index
+/// counting the pairs, then the walls): the first of the largest overlap and of the smallest
+/// cosine, as a serial pass over all contacts would keep them.
 #[derive(Debug, Clone, Copy)]
-struct BlockSum {
-    energy: ContactEnergy,
+struct Worst {
     over: f64,
     over_at: usize,
     turn: f64,
     turn_at: usize,
 }
 
-impl Default for BlockSum {
-    fn default() -> BlockSum {
-        BlockSum {
-            energy: ContactEnergy::default(),
+impl Default for Worst {
+    fn default() -> Worst {
+        Worst {
             over: f64::NEG_INFINITY,
             over_at: 0,
             turn: 1.0,
@@ -74,15 +74,37 @@ impl Default for BlockSum {
     }
 }
 
-impl BlockSum {
-    /// Contact `i`'s share; the first contact of the largest overlap and of the smallest
-    /// cosine is kept, as a serial pass over all contacts would keep it.
-    fn note(&mut self, i: usize, overlap: f64, turn: f64, e: &ContactEnergy) {
+impl Worst {
+    #[inline(always)]
+    fn overlap_at(&mut self, i: usize, overlap: f64) {
         if overlap > self.over {
             (self.over, self.over_at) = (overlap, i);
         }
-        if turn < self.turn {
-            (self.turn, self.turn_at) = (turn, i);
+    }
+
+    /// A later run of contacts' worst values: on a tie the earlier contact stays.
+    fn merge(&mut self, o: &Worst) {
+        self.overlap_at(o.over_at, o.over);
+        if o.turn < self.turn {
+            (self.turn, self.turn_at) = (o.turn, o.turn_at);
+        }
+    }
+}
+
+/// A block's energy and the guards' worst values over it, in contact order.
+#[derive(Debug, Default, Clone, Copy)]
+struct BlockSum {
+    energy: ContactEnergy,
+    worst: Worst,
+}
+
+impl BlockSum {
+    /// Contact `i`'s share.
+    #[inline(always)]
+    fn note(&mut self, i: usize, overlap: f64, turn: f64, e: &ContactEnergy) {
+        self.worst.overlap_at(i, overlap);
+        if turn < self.worst.turn {
+            (self.worst.turn, self.worst.turn_at) = (turn, i);
         }
         self.energy.add(e);
     }
@@ -137,6 +159,16 @@ fn kick_of(r: &Response) -> Kick {
         force_b: r.force_b,
         torque_a: r.torque_a,
         torque_b: r.torque_b,
+    }
+}
+
+/// Adds a contact's correction to its bodies' (a plane's goes nowhere; a receives −force_b).
+fn add_kick(force: &mut [V3], torque: &mut [V3], wall: bool, a: usize, b: usize, k: &Kick) {
+    force[b] += k.force_b;
+    torque[b] += k.torque_b;
+    if !wall {
+        force[a] -= k.force_b;
+        torque[a] += k.torque_a;
     }
 }
 
@@ -838,16 +870,73 @@ impl World {
             &mut found,
             &mut ending,
         );
+        let mut touching = std::mem::take(&mut self.plane_touching);
+        self.plane_touching_keys(&mut touching);
+        let old = std::mem::take(&mut self.walls);
+        let (mut walls, _) = self.merge(
+            old,
+            touching.iter().flatten().copied(),
+            true,
+            ctx,
+            &mut closing,
+            &mut found,
+            &mut ending,
+        );
+        let t2 = Instant::now();
+        self.timers.narrow += t2 - t1;
 
-        // Sphere–plane contacts, keyed (plane, sphere): the touching ones found in parallel
-        // (fixed chunks, concatenated in order), then merged with the old ones like the pairs.
+        let mut pushes = std::mem::take(&mut self.pushes);
+        let mut wall_resp = std::mem::take(&mut self.wall_resp);
+        let mut blocks = std::mem::take(&mut self.blocks);
+        self.pair_laws(&mut pairs, &mut pushes, &mut blocks, ctx);
+        self.wall_laws(&mut walls, &mut wall_resp, ctx);
+        let t3 = Instant::now();
+        self.timers.laws += t3 - t2;
+
+        self.pairs = pairs;
+        self.walls = walls;
+        if pairs_changed {
+            self.index_pairs();
+        }
+        self.scatter_pairs(&pushes);
+        let mut energy = Energy {
+            diss_normal: self.contact_energy.diss_normal,
+            diss_tangential_dashpot: self.contact_energy.diss_tangential_dashpot,
+            diss_tangential_slip: self.contact_energy.diss_tangential_slip,
+            diss_rolling: self.contact_energy.diss_rolling,
+            ..Energy::default()
+        };
+        closing.add_to(&mut energy);
+        let mut worst = Worst::default();
+        for s in &blocks {
+            worst.merge(&s.worst);
+            s.energy.add_to(&mut energy);
+        }
+        self.add_walls(&wall_resp, &mut worst, &mut energy);
+        if self.integrator == Integrator::Accurate {
+            self.gather_kicks(&ending);
+        }
+        self.note_worst(&worst, &mut found);
+        self.findings = found;
+        self.contact_energy = energy;
+        self.candidates = candidates;
+        self.plane_touching = touching;
+        self.pushes = pushes;
+        self.wall_resp = wall_resp;
+        self.blocks = blocks;
+        self.timers.scatter += t3.elapsed();
+    }
+
+    /// Each plane's touching (plane, sphere) keys, found in parallel over the planes (each its
+    /// own list, concatenated in plane order by the caller): the sorted keys the wall merge
+    /// needs.
+    fn plane_touching_keys(&mut self, touching: &mut Vec<Vec<(u32, u32)>>) {
         self.plane_list.update(
             &self.pos,
             &self.radius,
             &self.planes,
             self.neighbours.builds,
         );
-        let mut touching = std::mem::take(&mut self.plane_touching);
         touching.resize_with(self.planes.len(), Vec::new);
         let this = &*self;
         let rule = this.conventions.touch_at_zero;
@@ -864,29 +953,21 @@ impl World {
                         .map(|&b| (p as u32, b)),
                 );
             });
-        let old = std::mem::take(&mut self.walls);
-        let (mut walls, _) = self.merge(
-            old,
-            touching.iter().flatten().copied(),
-            true,
-            ctx,
-            &mut closing,
-            &mut found,
-            &mut ending,
-        );
-        let t2 = Instant::now();
-        self.timers.narrow += t2 - t1;
+    }
 
-        // Laws, in parallel; each contact owns its history, so the result is independent of
-        // the thread count. The pairs go in fixed blocks of BLOCK contacts, each summing its
-        // energy and the guards' worst values in contact order, the blocks then combined in
-        // block order: the same sums whatever thread took which block.
-        let mut pushes = std::mem::take(&mut self.pushes);
-        let mut wall_resp = std::mem::take(&mut self.wall_resp);
-        let mut blocks = std::mem::take(&mut self.blocks);
+    /// The sphere pairs' laws, in parallel; each contact owns its history, so the result is
+    /// independent of the thread count. The pairs go in fixed blocks of BLOCK contacts, each
+    /// summing its energy and the guards' worst values in contact order, the blocks then
+    /// combined in block order by the caller: the same sums whatever thread took which block.
+    fn pair_laws(
+        &self,
+        pairs: &mut [Contact],
+        pushes: &mut Vec<Push>,
+        blocks: &mut Vec<BlockSum>,
+        ctx: &StepContext,
+    ) {
         let accurate = self.integrator == Integrator::Accurate;
         pushes.resize(pairs.len(), Push::default());
-        let this = &*self;
         pairs
             .par_chunks_mut(BLOCK)
             .zip(pushes.par_chunks_mut(BLOCK))
@@ -895,8 +976,8 @@ impl World {
                 let mut sum = BlockSum::default();
                 for (i, (c, p)) in cs.iter_mut().zip(ps.iter_mut()).enumerate() {
                     let (a, b) = (c.a as usize, c.b as usize);
-                    let g = this.pair_geometry(a, b);
-                    let kin = this.pair_kinematics(a, b, &g);
+                    let g = self.pair_geometry(a, b);
+                    let kin = self.pair_kinematics(a, b, &g);
                     // The cosine of the normal's turn since the last evaluation (the
                     // history's normal is that evaluation's).
                     let turn = c.history.n_prev.dot(&g.n);
@@ -905,7 +986,7 @@ impl World {
                     } else {
                         law::evaluate(&g, &kin, &c.params, &mut c.history, ctx)
                     };
-                    let overlap = g.delta / this.radius[a].min(this.radius[b]);
+                    let overlap = g.delta / self.radius[a].min(self.radius[b]);
                     sum.note(k * BLOCK + i, overlap, turn, &r.energy);
                     *p = Push {
                         force_b: r.force_b,
@@ -915,31 +996,34 @@ impl World {
                 }
                 sum
             })
-            .collect_into_vec(&mut blocks);
+            .collect_into_vec(blocks);
+    }
+
+    /// The sphere–plane laws, in parallel, each response in contact order with its overlap
+    /// over the sphere's radius (the overlap guard's measure).
+    fn wall_laws(&self, walls: &mut [Contact], resp: &mut Vec<Response>, ctx: &StepContext) {
+        let accurate = self.integrator == Integrator::Accurate;
         walls
             .par_iter_mut()
             .map(|c| {
                 let (p, b) = (c.a as usize, c.b as usize);
-                let g = this.wall_geometry(p, b);
-                let kin = this.wall_kinematics(p, b, &g);
+                let g = self.wall_geometry(p, b);
+                let kin = self.wall_kinematics(p, b, &g);
                 let mut r = if accurate {
                     evaluate_accurate(c, &g, &kin, ctx)
                 } else {
                     law::evaluate(&g, &kin, &c.params, &mut c.history, ctx)
                 };
-                r.overlap = g.delta / this.radius[b];
+                r.overlap = g.delta / self.radius[b];
                 r
             })
-            .collect_into_vec(&mut wall_resp);
-        let t3 = Instant::now();
-        self.timers.laws += t3 - t2;
+            .collect_into_vec(resp);
+    }
 
-        if pairs_changed {
-            self.index_pairs(&pairs);
-        }
-        // Each sphere sums its own contacts' pushes in contact order: the order the serial
-        // scatter over the contacts added them in, so the sums are that scatter's, bit for
-        // bit, and independent of the thread count.
+    /// Each sphere sums its own pair contacts' pushes in contact order: the order the serial
+    /// scatter over the contacts added them in, so the sums are that scatter's, bit for bit,
+    /// and independent of the thread count. Overwrites the forces and torques.
+    fn scatter_pairs(&mut self, pushes: &[Push]) {
         let (start, adj) = (&self.adj_start, &self.adj);
         self.force
             .par_iter_mut()
@@ -960,87 +1044,70 @@ impl World {
                 *f = fi;
                 *t = ti;
             });
+    }
+
+    /// The plane contacts' responses added, serially in contact order after the pairs', to
+    /// their spheres and planes, with their energy and overlaps (contact `pairs.len() + i`).
+    fn add_walls(&mut self, resp: &[Response], worst: &mut Worst, energy: &mut Energy) {
         self.plane_force.iter_mut().for_each(|f| *f = 0.0);
         self.plane_contacts.iter_mut().for_each(|n| *n = 0);
-        let mut energy = Energy {
-            diss_normal: self.contact_energy.diss_normal,
-            diss_tangential_dashpot: self.contact_energy.diss_tangential_dashpot,
-            diss_tangential_slip: self.contact_energy.diss_tangential_slip,
-            diss_rolling: self.contact_energy.diss_rolling,
-            ..Energy::default()
-        };
-        closing.add_to(&mut energy);
-        let (mut over, mut over_at, mut turn, mut turn_at) = (f64::NEG_INFINITY, 0, 1.0, 0);
-        for s in &blocks {
-            if s.over > over {
-                (over, over_at) = (s.over, s.over_at);
-            }
-            if s.turn < turn {
-                (turn, turn_at) = (s.turn, s.turn_at);
-            }
-            s.energy.add_to(&mut energy);
-        }
-        for (i, (c, r)) in walls.iter().zip(&wall_resp).enumerate() {
+        let first = self.pairs.len();
+        for (i, (c, r)) in self.walls.iter().zip(resp).enumerate() {
             let (p, b) = (c.a as usize, c.b as usize);
-            if r.overlap > over {
-                (over, over_at) = (r.overlap, pairs.len() + i);
-            }
+            worst.overlap_at(first + i, r.overlap);
             self.force[b] += r.force_b;
             self.torque[b] += r.torque_b;
             self.plane_force[p] += r.fn_;
             self.plane_contacts[p] += 1;
-            r.energy.add_to(&mut energy);
+            r.energy.add_to(energy);
         }
-        if accurate {
-            self.kick_force.iter_mut().for_each(|f| *f = V3::zeros());
-            self.kick_torque.iter_mut().for_each(|t| *t = V3::zeros());
-            for c in &pairs {
-                self.add_kick(false, c.a as usize, c.b as usize, &c.kick());
-            }
-            for c in &walls {
-                self.add_kick(true, c.a as usize, c.b as usize, &c.kick());
-            }
-            for (wall, a, b, k) in &ending {
-                self.add_kick(*wall, *a, *b, k);
-            }
+    }
+
+    /// The accurate scheme's corrections of this step summed per sphere, for the closing half
+    /// kick: the live contacts' and those of the contacts that ended (`ending`).
+    fn gather_kicks(&mut self, ending: &[(bool, usize, usize, Kick)]) {
+        let (force, torque) = (&mut self.kick_force, &mut self.kick_torque);
+        force.iter_mut().for_each(|f| *f = V3::zeros());
+        torque.iter_mut().for_each(|t| *t = V3::zeros());
+        for c in &self.pairs {
+            add_kick(force, torque, false, c.a as usize, c.b as usize, &c.kick());
         }
-        let body = |i: usize| {
-            if i < pairs.len() {
-                let c = &pairs[i];
-                (Body::Sphere(c.a as usize), Body::Sphere(c.b as usize))
-            } else {
-                let c = &walls[i - pairs.len()];
+        for c in &self.walls {
+            add_kick(force, torque, true, c.a as usize, c.b as usize, &c.kick());
+        }
+        for (wall, a, b, k) in ending {
+            add_kick(force, torque, *wall, *a, *b, k);
+        }
+    }
+
+    /// The bodies of contact `i`, counting the pairs, then the walls.
+    fn bodies(&self, i: usize) -> (Body, Body) {
+        match self.pairs.get(i) {
+            Some(c) => (Body::Sphere(c.a as usize), Body::Sphere(c.b as usize)),
+            None => {
+                let c = &self.walls[i - self.pairs.len()];
                 (Body::Plane(c.a as usize), Body::Sphere(c.b as usize))
             }
+        }
+    }
+
+    /// The overlap and turn guards' findings from the worst values, where there were contacts.
+    fn note_worst(&self, w: &Worst, found: &mut Findings) {
+        let at = |value: f64, i: usize| {
+            let (a, b) = self.bodies(i);
+            Some(Found {
+                value,
+                a,
+                b,
+                received: 0.0,
+            })
         };
-        if over > f64::NEG_INFINITY {
-            let (a, b) = body(over_at);
-            found.overlap = Some(Found {
-                value: over,
-                a,
-                b,
-                received: 0.0,
-            });
+        if w.over > f64::NEG_INFINITY {
+            found.overlap = at(w.over, w.over_at);
         }
-        if turn < 1.0 {
-            let (a, b) = body(turn_at);
-            found.turn = Some(Found {
-                value: turn,
-                a,
-                b,
-                received: 0.0,
-            });
+        if w.turn < 1.0 {
+            found.turn = at(w.turn, w.turn_at);
         }
-        self.findings = found;
-        self.contact_energy = energy;
-        self.pairs = pairs;
-        self.walls = walls;
-        self.candidates = candidates;
-        self.plane_touching = touching;
-        self.pushes = pushes;
-        self.wall_resp = wall_resp;
-        self.blocks = blocks;
-        self.timers.scatter += t3.elapsed();
     }
 
     /// The sorted merge of the old contacts (sphere pairs, or sphere–plane ones when `wall`)
@@ -1082,8 +1149,8 @@ impl World {
 
     /// Lists each sphere's pair contacts in contact order (`adj_start`, `adj`): a counting
     /// pass, then one pass over the contacts, which visits each sphere's in ascending order.
-    fn index_pairs(&mut self, pairs: &[Contact]) {
-        let n = self.pos.len();
+    fn index_pairs(&mut self) {
+        let (n, pairs) = (self.pos.len(), &self.pairs);
         let start = &mut self.adj_start;
         start.clear();
         start.resize(n + 1, 0);
@@ -1170,15 +1237,6 @@ impl World {
                 ..Edge::default()
             })
         })
-    }
-
-    fn add_kick(&mut self, wall: bool, a: usize, b: usize, k: &Kick) {
-        self.kick_force[b] += k.force_b;
-        self.kick_torque[b] += k.torque_b;
-        if !wall {
-            self.kick_force[a] -= k.force_b;
-            self.kick_torque[a] += k.torque_a;
-        }
     }
 
     /// Books the end of a contact that the new positions no longer support; under the accurate

@@ -157,6 +157,8 @@ pub fn bench(
         for workers in [1usize, 2] {
             let mut opts = AdapterOptions::from_env();
             opts.timeout = Some(timeout);
+            // One run at a time: its status line shows on a terminal while it goes.
+            opts.progress = true;
             if engine == "liggghts" {
                 opts.mpi = (workers > 1).then_some(workers);
             } else {

@@ -153,6 +153,17 @@ fn signal_name(sig: i32) -> &'static str {
     }
 }
 
+/// Whether a status line ([`crate::adapters::progress`]) is on the terminal now. A signal's
+/// cleanup takes this lock for good, so no line is drawn after its last one, and erases the line
+/// it finds rather than leave half of it before its own.
+static STATUS: Mutex<bool> = Mutex::new(false);
+
+/// Draws on the status line under its lock; `draw` says whether a line is left on the terminal.
+pub fn draw_status(draw: impl FnOnce() -> bool) {
+    let mut shown = STATUS.lock().unwrap_or_else(PoisonError::into_inner);
+    *shown = draw();
+}
+
 fn plural(n: usize, one: &str, many: &str) -> String {
     format!("{n} {}", if n == 1 { one } else { many })
 }
@@ -161,6 +172,9 @@ fn plural(n: usize, one: &str, many: &str) -> String {
 /// registry locked until the process is gone.
 fn shutdown(sig: i32) -> ! {
     let reg = registry();
+    // Before any engine is killed: the thread waiting for it would erase its status line
+    // when it ends, and this line would then follow an empty one.
+    let status = STATUS.lock().unwrap_or_else(PoisonError::into_inner);
     let me = std::process::id() as i32;
     let mut targets = Targets {
         pgids: Vec::new(),
@@ -224,10 +238,15 @@ fn shutdown(sig: i32) -> ! {
     }
     line.push_str(&format!("; exit {code}\n"));
     use std::io::IsTerminal;
-    if std::io::stderr().is_terminal() {
+    if *status {
+        // Over the engine's status line and the ^C the terminal echoed after it.
+        line.insert_str(0, "\r\x1b[2K");
+    } else if std::io::stderr().is_terminal() {
         // Past a progress bar or the terminal's echoed ^C.
         line.insert(0, '\n');
     }
+    // Held until the exit: a waiting thread draws no line after this one.
+    std::mem::forget(status);
     let _ = std::io::stderr().write_all(line.as_bytes());
     // SAFETY: _exit(2) ends the process at once: no destructor or atexit handler runs while
     // other threads are stopped mid-way (they are, on the registry's lock).

@@ -601,9 +601,14 @@ pub fn run_with(
         Engine::Crossdem => run_core_with(setup, opts, extras)?,
         Engine::Analytic => run_analytic(setup)?,
         Engine::Yade | Engine::Liggghts => {
+            // The engine's status line stands in for the core's progress bar.
+            let adapter = crate::adapters::AdapterOptions {
+                progress: opts.progress,
+                ..opts.adapter.clone()
+            };
             let ext = match engine {
-                Engine::Yade => crate::adapters::yade::run(setup, &opts.adapter)?,
-                _ => crate::adapters::liggghts::run(setup, &opts.adapter)?,
+                Engine::Yade => crate::adapters::yade::run(setup, &adapter)?,
+                _ => crate::adapters::liggghts::run(setup, &adapter)?,
             };
             let wall = ext.wall.as_secs_f64();
             let threads = opts

@@ -597,6 +597,11 @@ fn a_timeout_kills_the_engine_and_the_grandchildren_that_left_its_group() {
     let text = String::from_utf8_lossy(&o2.stderr);
     assert_eq!(o2.status.code(), Some(2), "{text}");
     assert!(text.contains("engine hung: killed after 2 s"), "{text}");
+    // Off a terminal the engine's status line is not drawn at all.
+    assert!(
+        !text.contains('\r') && !text.contains("elapsed"),
+        "a status line off a terminal: {text:?}"
+    );
     for p in &procs {
         assert!(!alive(p), "{p:?} survived the timeout");
     }
@@ -715,4 +720,107 @@ fn what_a_sigkill_leaves_is_swept_by_the_next_run() {
     assert!(!workdir.exists(), "{} left", workdir.display());
     assert!(!partial.exists());
     assert!(tree(&o).is_empty(), "{:?}", tree(&o));
+}
+
+/// Runs `args` of crossdem on a terminal: a pseudo-terminal from util-linux `script`, which
+/// copies what crossdem draws there to its own stdout. `None`, loudly, without `script`.
+fn on_a_terminal(args: &[&str], env: &[(&str, &Path)]) -> Option<Child> {
+    let script = ["/usr/bin/script", "/bin/script"]
+        .into_iter()
+        .find(|p| Path::new(p).exists());
+    let Some(script) = script else {
+        assert!(!in_ci(), "CI must have util-linux `script`");
+        eprintln!("!!! `script` NOT FOUND: the status-line test on a terminal not run");
+        return None;
+    };
+    let command: Vec<String> = std::iter::once(env!("CARGO_BIN_EXE_crossdem"))
+        .chain(args.iter().copied())
+        .map(|a| format!("'{a}'"))
+        .collect();
+    let mut c = Command::new(script);
+    c.args(["-q", "-e", "-c", &command.join(" "), "/dev/null"])
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped());
+    for (k, v) in env {
+        c.env(k, v);
+    }
+    Some(c.spawn().expect("script starts"))
+}
+
+/// On a terminal an engine run shows which engine and case run and the elapsed time, redrawn
+/// in place, and erases the line before the run's error: nothing is left half drawn. (Off a
+/// terminal nothing of it is written: the timeout test above.)
+#[test]
+fn an_engine_run_on_a_terminal_shows_its_elapsed_time_and_erases_it() {
+    let f = fake();
+    let out = tempfile::tempdir().unwrap();
+    let o = out.path().join("out");
+    let mut env = f.env();
+    env.push(("FAKE_MODE", Path::new("hang")));
+    let args = [
+        "run",
+        "drop-damped",
+        "--engine",
+        "liggghts",
+        "--timeout",
+        "3",
+        "--out",
+        o.to_str().unwrap(),
+    ];
+    let Some(on) = on_a_terminal(&args, &env) else {
+        return;
+    };
+    let procs = f.wait_for(&["engine", "in-dir", "elsewhere"]);
+    let _cleanup = Cleanup(procs);
+    let text = output_of(on);
+    let erase = "\r\x1b[2K";
+    for s in ["0:01", "0:02"] {
+        let line = format!("{erase}liggghts drop-damped: running, {s} elapsed");
+        assert!(text.contains(&line), "no {line:?} in {text:?}");
+    }
+    let last = text.rfind("elapsed").expect("a status line");
+    let after = &text[last + "elapsed".len()..];
+    assert!(
+        after.starts_with(erase),
+        "the line is not erased: {after:?}"
+    );
+    assert!(after.contains("engine hung: killed after 3 s"), "{text:?}");
+}
+
+/// A Ctrl-C while the status line is drawn: the cleanup's line replaces it (and the echoed
+/// ^C) instead of following half of it, and the engine is killed as off a terminal.
+#[test]
+fn ctrl_c_on_a_terminal_erases_the_status_line_before_its_own() {
+    let f = fake();
+    let out = tempfile::tempdir().unwrap();
+    let o = out.path().join("out");
+    let args = [
+        "run",
+        "drop-damped",
+        "--engine",
+        "liggghts",
+        "--out",
+        o.to_str().unwrap(),
+    ];
+    let Some(on) = on_a_terminal(&args, &f.env()) else {
+        return;
+    };
+    let procs = f.wait_for(&["engine", "in-dir", "elsewhere"]);
+    let _cleanup = Cleanup(procs.clone());
+    // Past the first redraw, at one second.
+    std::thread::sleep(Duration::from_millis(1600));
+    // SAFETY: kill(2) on the crossdem this test started, the fake engine's parent.
+    unsafe {
+        libc::kill(procs[0].ppid, libc::SIGINT);
+    }
+    let text = output_of(on);
+    let at = text
+        .find("crossdem: stopped by SIGINT")
+        .unwrap_or_else(|| panic!("{text:?}"));
+    assert!(text[..at].contains("elapsed"), "no status line: {text:?}");
+    assert!(text[..at].ends_with("\r\x1b[2K"), "{text:?}");
+    for p in &procs {
+        assert!(!alive(p), "{p:?} survived SIGINT");
+    }
 }

@@ -11,6 +11,7 @@
 
 pub mod liggghts;
 pub mod process;
+pub mod progress;
 pub mod quote;
 pub mod yade;
 
@@ -159,6 +160,22 @@ pub fn timeout_for(setup: &Setup, opts: &AdapterOptions) -> Duration {
     })
 }
 
+/// The status line of a run of `setup` in `engine`, when `opts` asks for one; `screen` is the
+/// engine's screen capture where its rows show the step reached ([`progress::Watch::screen`]).
+pub fn watch(
+    engine: &str,
+    setup: &Setup,
+    opts: &AdapterOptions,
+    screen: Option<PathBuf>,
+) -> Option<progress::Watch> {
+    opts.progress.then(|| progress::Watch {
+        label: format!("{engine} {}", setup.name),
+        steps: setup.steps,
+        at_most: !setup.stages.is_empty(),
+        screen,
+    })
+}
+
 /// Files an adapter generates for one scene: `(name, contents)`, the first one the entry point.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Generated {
@@ -216,6 +233,9 @@ pub struct AdapterOptions {
     /// files get the per-contact output only when this is asked, so a normal run's script or
     /// deck is the same file it always was.
     pub contacts: bool,
+    /// Show the run's status line on stderr while the engine runs, when stderr is a terminal
+    /// ([`progress`]): off where several engines run at once (`verify`) or output is quiet.
+    pub progress: bool,
 }
 
 impl AdapterOptions {

@@ -16,6 +16,9 @@ pub const TAIL_LINES: usize = 20;
 /// How much of the end of each capture file is read back.
 pub const TAIL_BYTES: u64 = 64 * 1024;
 
+/// The capture of the engine's stdout in its work directory.
+pub const STDOUT_FILE: &str = "stdout.txt";
+
 /// The longest line [`first_line_starting`] keeps.
 const MAX_LINE: usize = 4096;
 
@@ -186,7 +189,16 @@ pub fn last_lines_starting(p: &Path, prefixes: &[&str], n: usize) -> Vec<String>
 
 /// Runs the invocation to completion or timeout.
 pub fn run(inv: &Invocation) -> Result<Finished, Failed> {
-    let out_path = inv.dir.join("stdout.txt");
+    run_watched(inv, None)
+}
+
+/// [`run`], with `watch`'s status line redrawn on stderr while it waits (on a terminal only,
+/// see [`crate::adapters::progress`]) and erased before it returns, however the run ended.
+pub fn run_watched(
+    inv: &Invocation,
+    watch: Option<crate::adapters::progress::Watch>,
+) -> Result<Finished, Failed> {
+    let out_path = inv.dir.join(STDOUT_FILE);
     let err_path = inv.dir.join("stderr.txt");
     let files =
         std::fs::File::create(&out_path).and_then(|o| Ok((o, std::fs::File::create(&err_path)?)));
@@ -229,6 +241,7 @@ pub fn run(inv: &Invocation) -> Result<Finished, Failed> {
         stdout: String::new(),
         stderr: String::new(),
     })?;
+    let mut ticker = crate::adapters::progress::Ticker::on_stderr(watch);
     let status = loop {
         match child.try_wait() {
             Ok(Some(s)) => break Ok(s),
@@ -240,8 +253,10 @@ pub fn run(inv: &Invocation) -> Result<Finished, Failed> {
             let _ = child.wait();
             break Err(Failure::TimedOut(inv.timeout));
         }
+        ticker.tick(start.elapsed(), &mut std::io::stderr());
         std::thread::sleep(Duration::from_millis(5));
     };
+    ticker.finish(&mut std::io::stderr());
     // Also after a success: an MPI rank or a grandchild may outlive the process waited for.
     engine.finish();
     let wall = start.elapsed();

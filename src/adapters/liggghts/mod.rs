@@ -330,7 +330,10 @@ pub fn run_plain(setup: &Setup, deck: &str, opts: &AdapterOptions) -> Result<sup
     crate::trace::write_atomic(&work.path().join("plain.in"), deck.as_bytes())?;
     let extra = ["-var".to_string(), "steps".into(), setup.steps.to_string()];
     let inv = invocation_of(&inst, opts, work.path(), setup, "plain.in", &extra)?;
-    let (done, work) = finished(process::run(&inv), work, setup)?;
+    // The screen's thermo rows (line-buffered, see `invocation_of`) carry the step.
+    let screen = Some(work.path().join(process::STDOUT_FILE));
+    let watched = process::run_watched(&inv, super::watch(ENGINE, setup, opts, screen));
+    let (done, work) = finished(watched, work, setup)?;
     // Under MPI the screen is rank 0's; the log holds the closing line too.
     super::plain_result(ENGINE, setup, "plain deck", &done, work)
 }
@@ -347,7 +350,8 @@ pub fn run(setup: &Setup, opts: &AdapterOptions) -> Result<ExternalRun> {
     let work = WorkDir::new(ENGINE, &setup.name, opts.keep)?;
     generated.write_to(work.path())?;
     let inv = invocation(&inst, opts, work.path(), setup)?;
-    let result = process::run(&inv);
+    let screen = Some(work.path().join(process::STDOUT_FILE));
+    let result = process::run_watched(&inv, super::watch(ENGINE, setup, opts, screen));
     let dir = work.path().to_path_buf();
     let fail = |work: WorkDir, what: String, stderr: &str| {
         let kept = work.finish();

@@ -1370,7 +1370,7 @@ pub fn run_plain(setup: &Setup, script: &str, opts: &AdapterOptions) -> Result<s
         dir: work.path().to_path_buf(),
         timeout: super::timeout_for(setup, opts),
     };
-    let done = match process::run(&inv) {
+    let done = match process::run_watched(&inv, super::watch(ENGINE, setup, opts, None)) {
         Ok(done) => done,
         Err(f) => {
             let dir = work.finish();
@@ -1396,7 +1396,8 @@ pub fn run(setup: &Setup, opts: &AdapterOptions) -> Result<ExternalRun> {
         dir: work.path().to_path_buf(),
         timeout: super::timeout_for(setup, opts),
     };
-    let result = process::run(&inv);
+    // Elapsed time only: the script keeps its rows until the run is over.
+    let result = process::run_watched(&inv, super::watch(ENGINE, setup, opts, None));
     let trace_path = work.path().join("trace.csv");
     let version_text = process::read_head(&work.path().join("version.txt"), 4096);
     let kept = |w: WorkDir| w.finish();

@@ -25,7 +25,7 @@ pub struct RunInfo {
     pub dt: f64,
     pub dt_over_critical: f64,
     pub dt_over_contact_duration: f64,
-    /// The stable step, s: the smallest limit of the scene's modes (`crate::stability`); absent
+    /// The stable step, s: the smallest limit of the scene's modes (`crate::scene::stability`); absent
     /// when no contact can form, and in summaries written before it was recorded.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stable_step: Option<f64>,

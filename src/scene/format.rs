@@ -682,7 +682,7 @@ pub struct ChecksSpec {
     /// once per guard and go on.
     #[serde(default)]
     pub on_violation: OnViolation,
-    /// What a dt above the stable step (`crate::stability`) does: refuse the scene (exit 2), or
+    /// What a dt above the stable step (`crate::scene::stability`) does: refuse the scene (exit 2), or
     /// accept it with a warning so that the run-time guards, and the engines' own behaviour, can
     /// be watched at the extremes.
     #[serde(default)]

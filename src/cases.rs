@@ -212,6 +212,18 @@ pub const CANONICAL: &[Case] = &[
         text: include_str!("../cases/chung-ooi-4-alumina-yade.toml"),
         full: false,
     },
+    Case {
+        name: "chung-ooi-5-steel",
+        file: "cases/chung-ooi-5-steel.toml",
+        text: include_str!("../cases/chung-ooi-5-steel.toml"),
+        full: false,
+    },
+    Case {
+        name: "chung-ooi-5-polyethylene",
+        file: "cases/chung-ooi-5-polyethylene.toml",
+        text: include_str!("../cases/chung-ooi-5-polyethylene.toml"),
+        full: false,
+    },
 ];
 
 /// The cases a plain `verify` runs, or with `full` every one.

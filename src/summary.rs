@@ -134,9 +134,14 @@ pub fn columns_needed(spec: Option<&ResolvedSummary>) -> Vec<String> {
             c.extend(of(a, &["x", "y", "z", "vx", "vy", "vz"]));
             c.extend(of(b, &["x", "y", "z", "vx", "vy", "vz", "fx", "fy", "fz"]));
         }
-        Some(ResolvedSummary::Sweep { mu, .. }) => {
-            for (body, _) in mu {
+        Some(ResolvedSummary::Sweep {
+            mu, spin_radius, ..
+        }) => {
+            for ((body, _), r) in mu.iter().zip(spin_radius) {
                 c.extend(of(body, &["vx", "vz"]));
+                if r.is_some() {
+                    c.extend(of(body, &["wy"]));
+                }
             }
         }
         Some(ResolvedSummary::Biaxial { .. }) => c.extend(
@@ -186,7 +191,9 @@ pub fn summarize(trace: &Trace, spec: Option<&ResolvedSummary>, dt: f64) -> Metr
             collision_metrics(trace, a, b, *radii, &mut m)
         }
         Some(ResolvedSummary::Rolling { body, .. }) => rolling_metrics(trace, body, &mut m),
-        Some(ResolvedSummary::Sweep { mu, .. }) => sweep_metrics(trace, mu, &mut m),
+        Some(ResolvedSummary::Sweep {
+            mu, spin_radius, ..
+        }) => sweep_metrics(trace, mu, spin_radius, &mut m),
         Some(ResolvedSummary::Biaxial { sigma3 }) => biaxial_metrics(trace, *sigma3, &mut m),
     }
     m
@@ -350,10 +357,22 @@ fn rolling_metrics(trace: &Trace, body: &str, m: &mut Metrics) {
 /// throughout the contact J_t = μ·J_n, so v_t' = v_t − μ·(1 + e)·v_n with e the sphere's own
 /// normal restitution; the contact point keeps sliding to the end when
 /// v_t > (7/2)·μ·(1 + e)·v_n (solid sphere, no initial spin), required here with a 10 % margin.
-fn sweep_metrics(trace: &Trace, mu: &[(String, f64)], m: &mut Metrics) {
-    let mut worst: Option<f64> = None;
+/// Where wy is tracked, the same impulse about the centre gives the rebound spin
+/// R·ω_y' = (5/2)·μ·(1 + e)·v_n (I = 2/5·m·R²), judged as Chung & Ooi's normalised spin
+/// −R·ω_y'/(μ·v_n) = −(5/2)·(1 + e), and the contact point's recoil v_t' − R·ω_y' as their
+/// normalised recoil angle ψ₂ = (v_t' − R·ω_y')/(μ·e·v_n) = (ψ₁ − (7/2)·(1 + e))/e with
+/// ψ₁ = v_t/(μ·v_n). The sign of ω_y is the crossdem frame's (+z normal, sliding along +x);
+/// Chung & Ooi's ω' is −ω_y.
+fn sweep_metrics(
+    trace: &Trace,
+    mu: &[(String, f64)],
+    spin_radius: &[Option<f64>],
+    m: &mut Metrics,
+) {
+    let worse = |w: Option<f64>, err: f64| Some(w.map_or(err, |w: f64| w.max(err)));
+    let (mut worst, mut spin, mut psi2) = (None, None, None);
     let mut sliding = 0.0;
-    for (body, mu) in mu {
+    for ((body, mu), r) in mu.iter().zip(spin_radius) {
         let (Some(vx), Some(vz)) = (
             trace.get(&format!("{body}.vx")),
             trace.get(&format!("{body}.vz")),
@@ -369,11 +388,21 @@ fn sweep_metrics(trace: &Trace, mu: &[(String, f64)], m: &mut Metrics) {
         if vt > 1.1 * 3.5 * mu * (1.0 + e) * vn {
             sliding += 1.0;
             let err = (vt1 - (vt - mu * (1.0 + e) * vn)).abs();
-            worst = Some(worst.map_or(err, |w: f64| w.max(err)));
+            worst = worse(worst, err);
+            let wy = r.zip(trace.get(&format!("{body}.wy")));
+            if let Some((r, Some(&w1))) = wy.map(|(r, w)| (r, w.last())) {
+                let norm_spin = -r * w1 / (mu * vn);
+                spin = worse(spin, (norm_spin + 2.5 * (1.0 + e)).abs());
+                let psi1 = vt / (mu * vn);
+                let recoil = (vt1 - r * w1) / (mu * vn1);
+                psi2 = worse(psi2, (recoil - (psi1 - 3.5 * (1.0 + e)) / e).abs());
+            }
         }
     }
     m.insert("sliding_count".into(), Some(sliding));
     m.insert("sliding_rule_max_err".into(), worst);
+    m.insert("sliding_spin_max_err".into(), spin);
+    m.insert("sliding_psi2_max_err".into(), psi2);
 }
 
 /// The compression (the last stage) of a staged box: the peak of σ1/σ3 and its strain, the mean

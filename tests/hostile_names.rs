@@ -135,7 +135,7 @@ fn renamed(setup: &Setup, h: &str, scene_name: bool) -> Setup {
             re(a);
             re(b);
         }
-        Some(ResolvedSummary::Sweep { plane, mu }) => {
+        Some(ResolvedSummary::Sweep { plane, mu, .. }) => {
             re(plane);
             for (n, _) in mu {
                 re(n);

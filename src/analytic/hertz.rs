@@ -16,6 +16,11 @@ use crate::dem::hertz::max_overlap;
 /// ∫₀¹ dx/√(1 − x^{5/2}) = (2/5)·Γ(2/5)·Γ(1/2)/Γ(9/10).
 pub const DURATION_INTEGRAL: f64 = 1.471_637_592_162_352_3;
 
+/// The impulse-weighted mean overlap of an elastic Hertz impact over its largest,
+/// ⟨δ⟩_J/δ_max = ∫f·δ dt/(∫f dt·δ_max) = (5/4)·∫₀¹ x^{5/2}/√(1 − x^{5/2}) dx = ½·B(7/5, 1/2):
+/// where the friction impulse acts on average, and so how much shorter than R its torque arm is.
+pub const IMPULSE_MEAN_OVERLAP: f64 = 0.817_576_440_090_196;
+
 /// The metrics of one normal impact, named as the drop and collision summaries name them.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Impact {
@@ -154,6 +159,7 @@ pub fn metrics(setup: &crate::scene::Setup) -> Option<std::collections::BTreeMap
             let r = rolling_radius(sa.radius, Some(sb.radius));
             (setup.rule(sa.material, sb.material)?, m, r, v, names)
         }
+        ResolvedSummary::Sweep { mu, .. } => return sweep(setup, mu),
         _ => return None,
     };
     let h = rule.hertz?;
@@ -173,9 +179,70 @@ pub fn metrics(setup: &crate::scene::Setup) -> Option<std::collections::BTreeMap
     )
 }
 
+/// The sweep summary's exact values for elastic Hertz spheres on their plane (Chung & Ooi test
+/// 5): in gross sliding J_t = μ·J_n step by step, so v_t' meets the rigid-body rule exactly
+/// (`sliding_rule_max_err` 0), but the friction acts at the contact point, R − δ/2 (or R − δ,
+/// `wall_torque_arm`) from the centre, and the spin it gives falls short of the rigid sphere's
+/// (5/2)·μ·(1 + e)·v_n by that arm's mean shortening over the impulse, a = ⟨δ⟩_J/2 (or ⟨δ⟩_J):
+/// the normalised spin and ψ₂ both miss their limits by (5/2)·(1 + e)·a/R, 5·a/R at e = 1.
+/// Only an undamped contact has the closed form (and e = 1 for the summary's own e).
+fn sweep(
+    setup: &crate::scene::Setup,
+    mu: &[(String, f64)],
+) -> Option<std::collections::BTreeMap<String, f64>> {
+    use crate::scene::{ResolvedSummary, WallTorqueArm};
+    let Some(ResolvedSummary::Sweep { plane, .. }) = setup.summary.as_ref() else {
+        return None;
+    };
+    let p = setup.planes.iter().find(|p| &p.name == plane)?;
+    let (mut count, mut miss) = (0.0, 0.0f64);
+    for (body, mu) in mu {
+        let s = &setup.spheres[setup.sphere_by_name(body)?];
+        let h = setup.rule(s.material, p.material)?.hertz?;
+        if h.zeta_n != 0.0 || h.zeta_t != 0.0 || s.spin != nalgebra::Vector3::zeros() {
+            return None;
+        }
+        let (vt, vn) = (s.velocity.x, -s.velocity.z);
+        if vn <= 0.0 || s.velocity.y != 0.0 {
+            return None;
+        }
+        if vt > 1.1 * 3.5 * mu * 2.0 * vn {
+            count += 1.0;
+            let mean = IMPULSE_MEAN_OVERLAP * max_overlap(h.e_star, s.radius, s.mass, vn);
+            let a = match setup.conventions.wall_torque_arm {
+                WallTorqueArm::RMinusHalfDelta => 0.5 * mean,
+                WallTorqueArm::RMinusDelta => mean,
+            };
+            miss = miss.max(5.0 * a / s.radius);
+        }
+    }
+    let mut m = std::collections::BTreeMap::from([
+        ("sliding_count".to_string(), count),
+        ("sliding_rule_max_err".to_string(), 0.0),
+    ]);
+    if count > 0.0 {
+        m.insert("sliding_spin_max_err".into(), miss);
+        m.insert("sliding_psi2_max_err".into(), miss);
+    }
+    Some(m)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// ⟨δ⟩_J/δ_max by quadrature, x^{5/2} = 1 − w² taking the end singularity out:
+    /// (5/4)·∫₀¹ x^{5/2}/√(1 − x^{5/2}) dx = (5/4)·(4/5)·∫₀¹ (1 − w²)^{2/5} dw.
+    #[test]
+    fn impulse_mean_overlap_is_half_the_beta_function() {
+        let n = 200_000;
+        let q: f64 = (0..n)
+            .map(|k| (1.0 - ((k as f64 + 0.5) / n as f64).powi(2)).powf(0.4))
+            .sum::<f64>()
+            / n as f64;
+        // The midpoint rule errs by 3e-9 at n = 2e5 on the (1 − w)^{2/5} end.
+        assert!((q - IMPULSE_MEAN_OVERLAP).abs() < 1e-8, "{q}");
+    }
 
     /// Glass on glass, Chung & Ooi test 1 (docs/chung-ooi.md §2): 274.1 µm, 10.70 kN, 40.34 µs.
     #[test]

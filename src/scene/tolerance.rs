@@ -238,7 +238,12 @@ pub fn metric_names(summary: Option<&ResolvedSummary>) -> Vec<String> {
             "stop_time_trend",
             "oscillation_amplitude",
         ],
-        Some(ResolvedSummary::Sweep { .. }) => &["sliding_count", "sliding_rule_max_err"],
+        Some(ResolvedSummary::Sweep { .. }) => &[
+            "sliding_count",
+            "sliding_rule_max_err",
+            "sliding_spin_max_err",
+            "sliding_psi2_max_err",
+        ],
         Some(ResolvedSummary::Biaxial { .. }) => &[
             "peak_ratio",
             "strain_at_peak",

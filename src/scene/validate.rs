@@ -111,6 +111,9 @@ pub enum ResolvedSummary {
         plane: String,
         /// Friction coefficient of each tracked body on the plane, in track order.
         mu: Vec<(String, f64)>,
+        /// The radius of each body of `mu` that is tracked with wy, for the rebound spin and
+        /// the contact-point recoil angle; None where wy is not tracked.
+        spin_radius: Vec<Option<f64>>,
     },
     Biaxial {
         /// The lateral stress the last stage holds the x walls at, Pa.
@@ -1377,8 +1380,13 @@ fn summary(
                 ));
             }
             let mut mu = Vec::new();
+            let mut spin_radius = Vec::new();
             for t in track {
                 need_fields(c, names, track, &t.name, &[Field::Vx, Field::Vz], "summary")?;
+                let spins = track
+                    .iter()
+                    .any(|u| u.body == t.body && u.fields.contains(&Field::Wy));
+                spin_radius.push(spins.then_some(bodies.spheres[t.body].radius));
                 let m = bodies.spheres[t.body].material;
                 let rule = table.index[m][p.material].map(|i| &table.rules[i]);
                 let Some(tg) = rule.and_then(|r| r.tangential) else {
@@ -1396,6 +1404,7 @@ fn summary(
             Some(ResolvedSummary::Sweep {
                 plane: plane.clone(),
                 mu,
+                spin_radius,
             })
         }
     })

@@ -172,3 +172,45 @@ fn yade_rigid_plane_is_exact() {
         assert!(d < 1e-13, "{col}: {d:e}");
     }
 }
+
+/// The s45 sphere of chung-ooi-4-alumina-yade's sweep (clamped, so no tensile tail) with the
+/// damping given or taken out, at step `dt`: the core's miss of the rigid-body sliding rule.
+fn sliding_miss(damped: bool, dt: f64) -> f64 {
+    let p = Path::new("hertz-oblique-45.toml");
+    let mut text = SCENE
+        .replace("no_tension = false", "no_tension = true")
+        .replace(
+            "velocity = [1.3338666, 0.0, -3.6647857]",
+            "velocity = [2.7577164466275352, 0.0, -2.7577164466275357]",
+        )
+        .replace(
+            "[output]",
+            "[summary]\nkind = \"sweep\"\nplane = \"floor\"\n[output]",
+        );
+    if !damped {
+        text = text.replace(
+            "damping = { model = \"restitution\", e = 0.98, rule = \"liggghts\" }\n",
+            "",
+        );
+    }
+    let mut f = scene::parse_file(&text, p).unwrap();
+    f.time.dt = Some(dt);
+    let s = scene::validate(f, p).unwrap();
+    let t = trace(&s, Engine::Crossdem).unwrap();
+    let m = crossdem::summary::summarize(&t, s.summary.as_ref(), s.dt);
+    m["sliding_rule_max_err"].unwrap()
+}
+
+/// docs/hertz.md, "Test 4 in gross sliding": an undamped Hertz–Mindlin contact slides at every
+/// step and meets v_t' = v_t − μ(1 + e)·v_n to round-off; a damped one sticks for its first
+/// ~8 ns, where the dashpot's c_n·δ^(1/4)·δ̇ is most of f_n and the spring k_t·|s| ∝ √δ·|s| is
+/// still below μ·|f_n|, and the tangential dashpot added on top (≈ 10·μ·|f_n|) leaves v_t' below
+/// the rule by a miss that lasts a fixed time, so halving dt does not halve it (measured
+/// 2.90e-5 and 2.75e-5 m/s at dt = 2e-9 and 1e-9).
+#[test]
+fn a_damped_hertz_contact_sticks_at_its_start_and_misses_the_sliding_rule() {
+    assert!(sliding_miss(false, 2e-9) < 1e-12);
+    let (coarse, fine) = (sliding_miss(true, 2e-9), sliding_miss(true, 1e-9));
+    assert!((2e-5..4e-5).contains(&coarse), "{coarse}");
+    assert!((0.8..1.25).contains(&(fine / coarse)), "{coarse} {fine}");
+}

@@ -776,11 +776,13 @@ fn packed_spheres(
     let packed =
         super::packing::read(&file, pk, crate::resources::max_spheres(limits)).map_err(|e| {
             // A packing that cannot be read is the scene's field too: say which.
+            // The path is the scene's text: escaped, so that a refusal stays one line.
+            let shown_file = shown(&file.display().to_string());
             if e.field == "packing.types" || e.field == "packing.material" {
-                c.err(e.field, format!("{} ({})", e.message, file.display()))
+                c.err(e.field, format!("{} ({shown_file})", e.message))
             } else if e.field == "(file)" {
                 // Missing, unreadable or too large: the scene's `packing.file` names it.
-                c.err("packing.file", format!("{}: {}", file.display(), e.message))
+                c.err("packing.file", format!("{shown_file}: {}", e.message))
             } else {
                 e
             }

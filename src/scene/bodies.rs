@@ -83,6 +83,9 @@ pub enum ResolvedSummary {
         plane: String,
         /// Friction coefficient of each tracked body on the plane, in track order.
         mu: Vec<(String, f64)>,
+        /// The radius of each body of `mu` that is tracked with wy, for the rebound spin and
+        /// the contact-point recoil angle; None where wy is not tracked.
+        spin_radius: Vec<Option<f64>>,
     },
     Biaxial {
         /// The lateral stress the last stage holds the x walls at, Pa.

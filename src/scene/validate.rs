@@ -496,11 +496,13 @@ fn packed_spheres(
     let packed =
         super::packing::read(&file, pk, crate::resources::max_spheres(limits)).map_err(|e| {
             // A packing that cannot be read is the scene's field too: say which.
+            // The path is the scene's text: escaped, so that a refusal stays one line.
+            let shown_file = shown(&file.display().to_string());
             if e.field == "packing.types" || e.field == "packing.material" {
-                c.err(e.field, format!("{} ({})", e.message, file.display()))
+                c.err(e.field, format!("{} ({shown_file})", e.message))
             } else if e.field == "(file)" {
                 // Missing, unreadable or too large: the scene's `packing.file` names it.
-                c.err("packing.file", format!("{}: {}", file.display(), e.message))
+                c.err("packing.file", format!("{shown_file}: {}", e.message))
             } else {
                 e
             }
@@ -1065,8 +1067,13 @@ fn summary(
                 ));
             }
             let mut mu = Vec::new();
+            let mut spin_radius = Vec::new();
             for t in track {
                 need_fields(c, names, track, &t.name, &[Field::Vx, Field::Vz], "summary")?;
+                let spins = track
+                    .iter()
+                    .any(|u| u.body == t.body && u.fields.contains(&Field::Wy));
+                spin_radius.push(spins.then_some(bodies.spheres[t.body].radius));
                 let m = bodies.spheres[t.body].material;
                 let rule = table.index[m][p.material].map(|i| &table.rules[i]);
                 let Some(tg) = rule.and_then(|r| r.tangential) else {
@@ -1084,6 +1091,7 @@ fn summary(
             Some(ResolvedSummary::Sweep {
                 plane: plane.clone(),
                 mu,
+                spin_radius,
             })
         }
     })

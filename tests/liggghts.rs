@@ -9,70 +9,42 @@ use crossdem::compare::{align, column_diff};
 use crossdem::reference::{live_or_stored, Source};
 use crossdem::run::Engine;
 use crossdem::scene::{self, SceneFile, Setup};
-use crossdem::trace::Trace;
+use crossdem::verify::Obtained;
 use crossdem::Error;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 mod common;
-use common::{case_file, core_trace, engine_trace, in_ci, opts, reference_root};
-
-fn liggghts_trace(setup: &Setup, adapter: AdapterOptions) -> (Trace, Source) {
-    engine_trace(setup, Engine::Liggghts, adapter)
-}
+use common::{case_file, core_trace, in_ci, opts, reference_root};
 
 /// Whether LIGGGHTS can run here; in CI it must.
 fn liggghts_here(what: &str) -> bool {
     common::have("liggghts", what)
 }
 
-fn peak(t: &Trace, column: &str) -> f64 {
-    t.get(column)
-        .unwrap()
-        .iter()
-        .fold(0.0, |m: f64, v| m.max(v.abs()))
-}
-
-/// Step-by-step agreement of two drop traces: z(t) and the plane force over the whole run, and
-/// the energy terms both have.
-fn compare_drop(label: &str, a: &Trace, b: &Trace) {
-    let al = align(a, b);
+/// Step-by-step agreement of two drop runs: the case's declared checks of `a` against `b`
+/// (z(t), the plane force, energies: `holds_declared`), and every energy term both have to
+/// 1e-9 of E0 = m·g·z0, round-off of ~1e4 J terms with five decades of margin.
+fn compare_drop(setup: &Setup, a: &Obtained, b: &Obtained) {
+    let label = format!(
+        "{} {} vs {} ({} / {})",
+        setup.name, a.engine, b.engine, a.source, b.source
+    );
+    let (ta, tb) = (&a.trace, &b.trace);
+    let al = align(ta, tb);
     assert!(
-        al.pairs.len() + 1 >= a.len().min(b.len()),
+        al.pairs.len() + 1 >= ta.len().min(tb.len()),
         "{label}: times do not line up ({} of {} rows)",
         al.pairs.len(),
-        a.len().min(b.len())
+        ta.len().min(tb.len())
     );
     // The same linear law and the same velocity Verlet: only round-off separates the engines
-    // (measured ~1e-14 m); 1e-9 m is the bound and leaves four decades.
-    let z = column_diff(a, b, &al, "ball.z", None).unwrap();
-    eprintln!(
-        "{label}: max |Δz| = {:.3e} m at t = {} s over {} rows",
-        z.max_abs, z.at, z.rows
-    );
+    // (measured ~1e-14 m in z, ~1e-12 of the peak force).
     assert!(
-        z.max_abs <= 1e-9,
-        "{label}: |Δz| = {:e} m at t = {}",
-        z.max_abs,
-        z.at
+        common::holds_declared(setup, a, b) >= 1,
+        "{label}: nothing declared"
     );
-    // The plane force: round-off relative to the peak force (measured ~1e-12 of it); the bound
-    // is 1e-6 of the peak, so a wrong dashpot or a missing clamp (percent-level) fails.
-    let f = column_diff(a, b, &al, "floor.fn", None).unwrap();
-    let pk = peak(a, "floor.fn");
-    eprintln!(
-        "{label}: max |Δf_n| = {:.3e} N = {:.3e} of the peak {pk:.6e} N",
-        f.max_abs,
-        f.max_abs / pk
-    );
-    assert!(
-        f.max_abs <= 1e-6 * pk,
-        "{label}: |Δf_n| = {:e} N",
-        f.max_abs
-    );
-    // Energies present in both: to 1e-9 of E0 = m·g·z0, i.e. round-off of ~1e4 J terms with
-    // five decades of margin.
-    let e0 = a.get("e_pot").unwrap()[0];
+    let e0 = ta.get("e_pot").unwrap()[0];
     for k in [
         "e_kin_trans",
         "e_kin_rot",
@@ -80,7 +52,7 @@ fn compare_drop(label: &str, a: &Trace, b: &Trace) {
         "e_el_normal",
         "e_total",
     ] {
-        if let Some(d) = column_diff(a, b, &al, k, None) {
+        if let Some(d) = column_diff(ta, tb, &al, k, None) {
             eprintln!("{label}: {k} max |Δ|/E0 = {:.3e}", d.max_abs / e0);
             assert!(
                 d.max_abs <= 1e-9 * e0,
@@ -94,17 +66,17 @@ fn compare_drop(label: &str, a: &Trace, b: &Trace) {
 
 fn check_drop_against_core(name: &str) {
     let setup = cases::load(name).unwrap();
-    let core = core_trace(&setup);
-    let (lig, source) = liggghts_trace(&setup, AdapterOptions::from_env());
+    let core = common::core_obtained(&setup);
+    let lig = common::engine_obtained(&setup, Engine::Liggghts, AdapterOptions::from_env());
     // The contact count too: both count δ > 0.
-    let al = align(&core, &lig);
-    let c = column_diff(&core, &lig, &al, "contacts", None).unwrap();
+    let al = align(&core.trace, &lig.trace);
+    let c = column_diff(&core.trace, &lig.trace, &al, "contacts", None).unwrap();
     assert_eq!(
         c.max_abs, 0.0,
         "{name}: contact counts differ at t = {}",
         c.at
     );
-    compare_drop(&format!("{name} core vs LIGGGHTS ({source})"), &core, &lig);
+    compare_drop(&setup, &core, &lig);
 }
 
 #[test]
@@ -118,26 +90,23 @@ fn drop_damped_matches_the_core() {
 }
 
 /// stack9 is chaotic: two codes that differ by round-off separate ×10 per 0.5 s from ~1e-14 m
-/// (docs/engines.md#5-what-cannot-be-made-identical), so positions are compared over the first
-/// 1.5 s only, where the separation is still ~1e-11 m; 1e-9 m is the bound.
-fn compare_stack9(label: &str, a: &Trace, b: &Trace) {
-    let al = align(a, b);
-    let window = Some((0.0, 1.5));
-    let z = column_diff(a, b, &al, "top.z", window).unwrap();
-    eprintln!(
-        "{label}: max |Δz_top| = {:.3e} m over 0–1.5 s ({} rows)",
-        z.max_abs, z.rows
+/// (docs/engines.md#5-what-cannot-be-made-identical), so the case compares positions over the
+/// first 1.5 s only (`holds_declared`); every energy term over the same window to 1e-9 of
+/// E0 = 540 732 J (sums of nine or ten round-off-level different numbers, the elastic one of
+/// squared overlaps, ~1e-4 m, whose absolute error is ~k·δ·1e-12 m).
+fn compare_stack9(setup: &Setup, a: &Obtained, b: &Obtained) {
+    let label = format!(
+        "stack9 {} vs {} ({} / {})",
+        a.engine, b.engine, a.source, b.source
     );
     assert!(
-        z.max_abs <= 1e-9,
-        "{label}: |Δz_top| = {:e} m at t = {}",
-        z.max_abs,
-        z.at
+        common::holds_declared(setup, a, b) >= 1,
+        "{label}: nothing declared"
     );
-    // Energy terms over the same window to 1e-9 of E0 = 540 732 J: the terms are sums of nine
-    // or ten round-off-level different numbers, the elastic one of squared overlaps (~1e-4 m)
-    // whose absolute error is ~k·δ·1e-12 m.
-    let e0 = a.get("e_total").unwrap()[0];
+    let (ta, tb) = (&a.trace, &b.trace);
+    let al = align(ta, tb);
+    let window = Some((0.0, 1.5));
+    let e0 = ta.get("e_total").unwrap()[0];
     for k in [
         "e_kin_trans",
         "e_kin_rot",
@@ -145,7 +114,7 @@ fn compare_stack9(label: &str, a: &Trace, b: &Trace) {
         "e_el_normal",
         "e_total",
     ] {
-        let d = column_diff(a, b, &al, k, window).unwrap();
+        let d = column_diff(ta, tb, &al, k, window).unwrap();
         eprintln!("{label}: {k} max |Δ|/E0 = {:.3e}", d.max_abs / e0);
         assert!(
             d.max_abs <= 1e-9 * e0,
@@ -159,69 +128,60 @@ fn compare_stack9(label: &str, a: &Trace, b: &Trace) {
 #[test]
 fn stack9_top_ball_and_energies_match_the_core_for_the_first_1_5_s() {
     let setup = cases::load("stack9").unwrap();
-    let core = core_trace(&setup);
-    let (lig, source) = liggghts_trace(&setup, AdapterOptions::from_env());
-    let al = align(&core, &lig);
+    let core = common::core_obtained(&setup);
+    let lig = common::engine_obtained(&setup, Engine::Liggghts, AdapterOptions::from_env());
+    let al = align(&core.trace, &lig.trace);
     // Contacts: touching (δ = 0) at t = 0 is no contact in either; once loaded, all nine.
-    let c = column_diff(&core, &lig, &al, "contacts", Some((0.0, 1.5))).unwrap();
+    let c = column_diff(&core.trace, &lig.trace, &al, "contacts", Some((0.0, 1.5))).unwrap();
     assert_eq!(c.max_abs, 0.0, "contact counts differ at t = {}", c.at);
-    compare_stack9(&format!("stack9 core vs LIGGGHTS ({source})"), &core, &lig);
+    compare_stack9(&setup, &core, &lig);
 }
 
-/// YADE's trace: live, or stored; `None` (and loud) where neither exists outside CI.
-fn yade_trace(setup: &Setup) -> Option<(Trace, Source)> {
-    match live_or_stored(
+/// YADE's run: live, or stored; `None` (and loud) where neither exists outside CI.
+fn yade_run(setup: &Setup) -> Option<Obtained> {
+    if live_or_stored(
         setup,
         Engine::Yade,
         &opts(AdapterOptions::from_env()),
         &reference_root(),
-    ) {
-        Ok(o) => {
-            eprintln!("=== {}: YADE trace source: {} ===", setup.name, o.source);
-            if let Source::Stored { reason } = &o.source {
-                assert!(!in_ci(), "CI must run YADE live, but: {reason}");
-            }
-            Some((o.trace, o.source))
-        }
-        Err(e) => {
-            assert!(!in_ci(), "CI must have YADE: {e}");
-            eprintln!(
-                "!!! YADE NEITHER LIVE NOR STORED for {}: LIGGGHTS vs YADE not compared ({e})",
-                setup.name
-            );
-            None
-        }
+    )
+    .is_err()
+    {
+        assert!(!in_ci(), "CI must have YADE");
+        eprintln!(
+            "!!! YADE NEITHER LIVE NOR STORED for {}: LIGGGHTS vs YADE not compared",
+            setup.name
+        );
+        return None;
     }
+    Some(common::engine_obtained(
+        setup,
+        Engine::Yade,
+        AdapterOptions::from_env(),
+    ))
 }
 
+/// YADE against LIGGGHTS, as the cases declare them (`of = "yade"`, `against = "liggghts"`).
 #[test]
 fn liggghts_matches_yade_on_the_drops() {
     for name in ["drop-elastic", "drop-damped"] {
         let setup = cases::load(name).unwrap();
-        let Some((yade, ys)) = yade_trace(&setup) else {
+        let Some(yade) = yade_run(&setup) else {
             continue;
         };
-        let (lig, ls) = liggghts_trace(&setup, AdapterOptions::from_env());
-        compare_drop(
-            &format!("{name} LIGGGHTS ({ls}) vs YADE ({ys})"),
-            &lig,
-            &yade,
-        );
+        let lig = common::engine_obtained(&setup, Engine::Liggghts, AdapterOptions::from_env());
+        compare_drop(&setup, &yade, &lig);
     }
 }
 
 #[test]
 fn liggghts_matches_yade_on_stack9_for_the_first_1_5_s() {
     let setup = cases::load("stack9").unwrap();
-    let Some((yade, ys)) = yade_trace(&setup) else {
+    let Some(yade) = yade_run(&setup) else {
         return;
     };
-    let (lig, ls) = liggghts_trace(&setup, AdapterOptions::from_env());
-    compare_stack9(
-        &format!("stack9 LIGGGHTS ({ls}) vs YADE ({ys})"),
-        &lig,
-        &yade,
-    );
+    let lig = common::engine_obtained(&setup, Engine::Liggghts, AdapterOptions::from_env());
+    compare_stack9(&setup, &yade, &lig);
 }
 
 /// With LIGGGHTS made unfindable, the comparisons with the core run against the stored
@@ -259,11 +219,18 @@ fn stored_references_agree_with_the_core_when_liggghts_is_absent() {
             "{}",
             meta.engine_version
         );
-        let core = core_trace(&setup);
+        let core = common::core_obtained(&setup);
+        let stored = Obtained {
+            engine: Engine::Liggghts.into(),
+            source: o.source,
+            version: meta.engine_version,
+            trace: o.trace,
+            summary: o.summary,
+        };
         if name == "stack9" {
-            compare_stack9("stack9 core vs stored LIGGGHTS", &core, &o.trace);
+            compare_stack9(&setup, &core, &stored);
         } else {
-            compare_drop(&format!("{name} core vs stored LIGGGHTS"), &core, &o.trace);
+            compare_drop(&setup, &core, &stored);
         }
     }
 }
@@ -359,11 +326,14 @@ fn the_no_tension_clamp_changes_the_restitution_measurably() {
     // measured 0.85378 → 0.84448; 3e-3 is ten times the core's dt error on e (3e-4).
     assert!(ec - ef > 3e-3, "clamped {ec}, unclamped {ef}");
     // And LIGGGHTS without the clamp is still the core without the clamp.
-    compare_drop(
-        "drop-damped without the clamp, core vs LIGGGHTS",
-        &core_trace(&free_setup),
-        &free.trace,
-    );
+    let free = Obtained {
+        engine: Engine::Liggghts.into(),
+        source: Source::Live,
+        version: String::new(),
+        trace: free.trace,
+        summary: free.summary,
+    };
+    compare_drop(&free_setup, &common::core_obtained(&free_setup), &free);
 }
 
 // ---- MPI ----
@@ -425,7 +395,15 @@ fn a_coarse_output_stride_samples_the_same_steps_as_the_core() {
     let c = column_diff(&core, &lig, &al, "contacts", None).unwrap();
     assert_eq!(c.max_abs, 0.0, "contact counts differ at t = {}", c.at);
     assert_eq!(*lig.get("contacts").unwrap().last().unwrap(), 9.0);
-    compare_stack9("stack9 every 7 steps, core vs LIGGGHTS", &core, &lig);
+    let core = common::core_obtained(&setup);
+    let lig = Obtained {
+        engine: Engine::Liggghts.into(),
+        source: Source::Live,
+        version: String::new(),
+        trace: lig,
+        summary: core.summary.clone(),
+    };
+    compare_stack9(&setup, &core, &lig);
 }
 
 // ---- failure modes ----

@@ -94,3 +94,71 @@ pub fn have(engine: &str, what: &str) -> bool {
         }
     }
 }
+
+/// The core's run of a scene as `verify` holds it.
+pub fn core_obtained(setup: &Setup) -> crossdem::verify::Obtained {
+    let (trace, summary) = run_core(setup, &RunOptions::default()).unwrap();
+    crossdem::verify::Obtained {
+        engine: crossdem::engine::EngineId::Crossdem,
+        source: Source::Live,
+        version: String::new(),
+        trace,
+        summary,
+    }
+}
+
+/// An external engine's run of a case as `verify` holds it: live or stored, loud when stored,
+/// fatal under CI when stored ([`engine_trace`]'s rule).
+pub fn engine_obtained(
+    setup: &Setup,
+    engine: Engine,
+    adapter: AdapterOptions,
+) -> crossdem::verify::Obtained {
+    let o = live_or_stored(setup, engine, &opts(adapter), &reference_root()).unwrap();
+    let who = engine.name().to_uppercase();
+    eprintln!("=== {}: {who} trace source: {} ===", setup.name, o.source);
+    if let Source::Stored { reason } = &o.source {
+        assert!(!in_ci(), "CI must run {who} live, but: {reason}");
+        eprintln!("!!! {who} NOT RUN LIVE for {}: {reason}", setup.name);
+    }
+    crossdem::verify::Obtained {
+        engine: engine.into(),
+        source: o.source,
+        version: String::new(),
+        trace: o.trace,
+        summary: o.summary,
+    }
+}
+
+/// Applies the case's own `[[tolerances]]` on trace columns of `of` against `against` through
+/// `verify`'s pure `check`, printing each and failing on any that does not hold, so that a test
+/// holds the engines to the bounds the case states rather than to a copy of them. Returns how
+/// many it applied; the caller says how many it expects.
+pub fn holds_declared(
+    setup: &Setup,
+    of: &crossdem::verify::Obtained,
+    against: &crossdem::verify::Obtained,
+) -> usize {
+    use crossdem::scene::tolerance::Subject;
+    let mut n = 0;
+    for t in &setup.tolerances {
+        if t.of != of.engine || t.against != Some(against.engine) {
+            continue;
+        }
+        let Subject::Column { name, .. } = &t.subject else {
+            continue;
+        };
+        let c = crossdem::verify::check(t, of, against);
+        eprintln!(
+            "{}: {name} {} vs {}: {t}: |Δ| = {:?} → {}",
+            setup.name,
+            of.engine,
+            against.engine,
+            c.difference,
+            if c.pass { "pass" } else { "FAIL" }
+        );
+        assert!(c.pass, "{}: declared check fails: {t}: {c:?}", setup.name);
+        n += 1;
+    }
+    n
+}

@@ -84,6 +84,99 @@ fn assert_step_by_step(label: &str, core: &Trace, other: &Trace, until: f64, rel
     }
 }
 
+/// The specimen consolidated without friction (stage 0 sets the grains' μ = 0, so no spring
+/// holds a sphere while the servo packs them), then compressed with the rule's μ = 0.75 back.
+fn consolidated_without_friction(f: &mut scene::SceneFile) {
+    f.stages[0].contacts = vec![scene::format::StageContactSpec {
+        between: ["grain".into(), "grain".into()],
+        mu: 0.0,
+    }];
+}
+
+#[test]
+fn yade_takes_each_stages_friction_step_by_step_with_the_core() {
+    let setup = scene(consolidated_without_friction);
+    let Some(y) = engine_trace(&setup, Engine::Yade) else {
+        return;
+    };
+    let (core, _) = run_core_as(&setup, Engine::Yade, &RunOptions::default()).unwrap();
+    // Measured 2e-11 of a column's largest value over both stages (μ = 0, then 0.75 set on
+    // the materials and every interaction at the stage start): the round-off of the run with
+    // one friction, so the same 1e-9.
+    assert_step_by_step(
+        "staged, μ = 0 then 0.75: crossdem@yade vs YADE",
+        &core,
+        &y,
+        f64::INFINITY,
+        1e-9,
+    );
+}
+
+#[test]
+fn liggghts_takes_each_stages_friction_with_its_set_up() {
+    let setup = scene(consolidated_without_friction);
+    let Some(l) = engine_trace(&setup, Engine::Liggghts) else {
+        return;
+    };
+    let (core, _) = run_core_as(&setup, Engine::Liggghts, &RunOptions::default()).unwrap();
+    // The frictionless consolidation (μ = 0 read at step 0's set-up) to round-off: measured
+    // 0 difference above 1e-9 before t = 0.1 s, as the frictionless specimen above.
+    let end = setup.stages[0].until.max_time;
+    assert_step_by_step(
+        "staged, μ = 0 stage: crossdem@liggghts vs LIGGGHTS",
+        &core,
+        &l,
+        end,
+        1e-8,
+    );
+    // After it the deck's `run 0` set-up reads μ = 0.75 back, and its re-evaluation of the
+    // forces at the stage start moves LIGGGHTS off the core: measured 2.7e-4 of the largest
+    // wall force and 4.6e-5 of the spin energy, and a `run 0` alone, with no μ change and no
+    // friction, moves the wall forces by 2e-2 (docs/engines.md). The test that μ was taken
+    // is that LIGGGHTS stays far closer to the core with μ restored than to the core with
+    // μ = 0 kept, which leaves it by 0.15–0.67 of these columns' largest values (by all of
+    // the spin energy, which frictionless spheres never get).
+    let (kept, _) = run_core_as(
+        &scene(|f| {
+            consolidated_without_friction(f);
+            f.stages[1].contacts = f.stages[0].contacts.clone();
+        }),
+        Engine::Liggghts,
+        &RunOptions::default(),
+    )
+    .unwrap();
+    let al = align(&core, &l);
+    let rel = |a: &Trace, name: &str| {
+        let (x, y) = (a.get(name).unwrap(), l.get(name).unwrap());
+        let scale = core
+            .get(name)
+            .unwrap()
+            .iter()
+            .fold(0.0f64, |m, v| m.max(v.abs()));
+        al.pairs
+            .iter()
+            .map(|&(i, j)| (x[i] - y[j]).abs())
+            .fold(0.0f64, f64::max)
+            / scale
+    };
+    for name in ["e_kin_rot", "bottom.fn", "top.fn", "mean_speed"] {
+        let (restored, not) = (rel(&core, name), rel(&kept, name));
+        eprintln!(
+            "staged μ: {name}: LIGGGHTS vs core {restored:.3e}, vs core with μ = 0 kept {not:.3e}"
+        );
+        // 1e-3: about four times the measured 2.7e-4, the set-up's kick grown over the
+        // compression's steps; 100 times that still lies below what keeping μ = 0 gives.
+        assert!(
+            restored <= 1e-3,
+            "{name}: LIGGGHTS leaves the core by {restored:e}"
+        );
+        assert!(
+            not > 100.0 * restored,
+            "{name}: LIGGGHTS is as close to μ = 0 kept ({not:e})"
+        );
+    }
+}
+
 #[test]
 fn yade_runs_the_stages_step_by_step_with_the_core() {
     let setup = scene(|_| {});

@@ -478,17 +478,6 @@ pub(crate) fn failure_text(f: &process::Failure) -> String {
 /// The generated files of a scene for an external engine.
 pub fn generate(setup: &Setup, engine: crate::engine::Engine) -> Result<Generated> {
     use crate::engine::Engine;
-    if setup.staged_parameters() && matches!(engine, Engine::Yade | Engine::Liggghts) {
-        return Err(Error::Unsupported {
-            engine: engine.name().into(),
-            case: setup.name.clone(),
-            why: "a stage changes a contact rule's friction (stages[].contacts), which only the \
-                  core runs so far: LIGGGHTS 3.8.0 takes a redefined coefficientFriction only at \
-                  a run's setup (measured: `run N pre no` keeps the old μ), YADE needs each \
-                  interaction's tangensOfFrictionAngle set (docs/status.md)"
-                .into(),
-        });
-    }
     if setup.integrator != crate::scene::Integrator::Default
         && matches!(engine, Engine::Yade | Engine::Liggghts)
     {

@@ -80,6 +80,14 @@ pub(super) fn plan_linear(setup: &Setup) -> Result<Plan> {
     let walls = walls(setup, &names, &axes, &acting, &types, staged)?;
     let mut declared = Vec::new();
     declare_conventions(setup, &mut declared, &acting, has_tangential, has_rolling)?;
+    if let Some(names) = super::staged::friction_changes(setup) {
+        declared.push(format!(
+            "stage(s) {names} change friction: LIGGGHTS 3.8.0 reads the new coefficientFriction \
+             only at a run's set-up, which re-evaluates the forces of the stage's first step \
+             before its half-kick, so the run leaves the core at that stage start (measured on \
+             tests/scenes/staged.toml: 2.7e-4 of the largest wall force; docs/engines.md)"
+        ));
+    }
     let (columns, omitted) = trace_columns(
         setup,
         &mut declared,
@@ -587,6 +595,26 @@ fn type_rule<'a>(
         return None;
     }
     setup.rule(a.material, b.material)
+}
+
+/// `fix p_mu`, the Coulomb coefficient of each type pair, with `mu[r]` for rule r (a rule
+/// without a tangential slot, and two planes, get 0): the scene's, or a stage's
+/// ([`Setup::stage_friction`]).
+pub(super) fn friction_matrix(setup: &Setup, plan: &Plan, mu: &[Option<f64>], out: &mut String) {
+    let nt = plan.types.len();
+    let of = |i: usize, j: usize| {
+        let (a, b) = (&plan.types[i], &plan.types[j]);
+        if a.plane && b.plane {
+            return 0.0;
+        }
+        setup.rule_index[a.material][b.material]
+            .and_then(|r| mu[r])
+            .unwrap_or(0.0)
+    };
+    let m: Vec<Vec<f64>> = (0..nt)
+        .map(|i| (0..nt).map(|j| of(i, j)).collect())
+        .collect();
+    matrix(out, "p_mu", "coefficientFriction", &m);
 }
 
 /// c_n of a type pair, by the core's own mixing (bit for bit what the core uses).

@@ -484,6 +484,19 @@ fn render_motion(x: &Expr, out: &mut String) {
     }
 }
 
+/// The stages after the first whose friction differs from the one before, named, or `None`:
+/// where the deck needs a `run 0` set-up to take the new coefficient.
+pub fn friction_changes(setup: &Setup) -> Option<String> {
+    if setup.stages.is_empty() || !setup.staged_parameters() {
+        return None;
+    }
+    let named: Vec<String> = (1..setup.stages.len())
+        .filter(|&k| setup.stage_friction(k) != setup.stage_friction(k - 1))
+        .map(|k| format!("`{}`", liggghts_comment(&setup.stages[k].name)))
+        .collect();
+    (!named.is_empty()).then(|| named.join(", "))
+}
+
 /// Step 0, then one loop of run chunks per stage until its condition is met.
 fn render_stages(x: &Expr, out: &mut String) {
     let (setup, plan) = (x.setup, x.plan);
@@ -491,6 +504,11 @@ fn render_stages(x: &Expr, out: &mut String) {
         ($($a:tt)*) => {{ let _ = writeln!(out, $($a)*); }};
     }
 
+    let friction = |k: usize| setup.stage_friction(k);
+    if setup.staged_parameters() && friction(0) != friction(setup.stages.len()) {
+        line!("# the first stage's friction, read by the set-up of step 0");
+        super::deck::friction_matrix(setup, plan, &friction(0), out);
+    }
     line!("# step 0: set-up and its thermo row");
     line!("run             0 post no");
     let every = plan.every as u64;
@@ -506,6 +524,16 @@ fn render_stages(x: &Expr, out: &mut String) {
         }
         if st.strain_origin {
             line!("variable        h0 equal ${{hnow}}");
+        }
+        if k > 0 && setup.staged_parameters() && friction(k) != friction(k - 1) {
+            // LIGGGHTS 3.8.0 reads coefficientFriction into the contact models only at a
+            // run's init (`pre no` keeps the old μ, measured): a `run 0` with its set-up takes
+            // the redefined matrix, the contact history kept. Its set-up re-evaluates the
+            // forces of t_n with the new μ and v_n in the dashpots, which the first step's
+            // half-kick then uses (docs/engines.md).
+            line!("# this stage's friction: read at the set-up of the run 0 that follows");
+            super::deck::friction_matrix(setup, plan, &friction(k), out);
+            line!("run             0 post no");
         }
         let u = &st.until;
         let mut conds = Vec::new();

@@ -29,6 +29,31 @@ const BODY: &str = include_str!("body.py");
 const BODY_STAGED: &str = include_str!("body_staged.py");
 /// Where `body_staged.py`'s definitions end and its run begins.
 const STAGED_RUN: &str = "\nbegin()\nO.run(";
+/// A staged script whose stages change a rule's friction (`stages[].contacts`), put between the
+/// body's definitions and its run: each stage start sets the materials' friction angles (what
+/// the Ip2 gives the contacts made from then on) and every existing interaction's
+/// `tangensOfFrictionAngle` (what the Law2 caps its shear force at on the next step; ViscElPhys
+/// keeps it from FrictPhys), as the core's `set_friction`. `STAGE_FRICTION` has one entry more
+/// than `STAGES`: the rules' own values, which the core restores after the last stage too.
+const STAGED_FRICTION: &str = r#"
+# ---- per-stage friction (stages[].contacts) ----
+material_of_id = {m: k for k, m in enumerate(material_ids)}
+body_material = {b.id: material_of_id[b.material.id] for b in O.bodies}
+geometry_begin = begin
+
+
+def begin():
+    geometry_begin()
+    f = STAGE_FRICTION[min(state['stage'], len(STAGES))]
+    for k, angle in enumerate(f['angles']):
+        O.materials[material_ids[k]].frictionAngle = angle
+    for i in O.interactions:
+        if i.isReal:
+            mu = f['mu'].get((body_material[i.id1], body_material[i.id2]))
+            if mu is not None:
+                i.phys.tangensOfFrictionAngle = mu
+
+"#;
 /// A staged script's tracked fields (what `crossdem diff` asks), put between the body's
 /// definitions and its run: each row gets them after the time, where the core's trace has them.
 /// The state is the one `measures()` reads: x_n, the synchronous v_n and ω_n, the contact force.
@@ -624,6 +649,8 @@ struct Plan<'a> {
     columns: Vec<String>,
     /// "box" or "wall": the YADE body the planes become.
     plane_kind: &'static str,
+    /// `STAGE_FRICTION` for the staged script, when a stage changes a rule's friction.
+    stage_friction: Option<String>,
     centre: nalgebra::Vector3<f64>,
     box_half: f64,
 }
@@ -695,6 +722,11 @@ fn plan(setup: &Setup) -> Result<Plan<'_>> {
         WallTorqueArm::RMinusHalfDelta => "box",
         WallTorqueArm::RMinusDelta => "wall",
     };
+    let stage_friction = if staged && setup.staged_parameters() {
+        Some(stage_friction_constants(setup, &names, &pairs)?)
+    } else {
+        None
+    };
     let (mut lo, mut hi) = (
         nalgebra::Vector3::repeat(f64::INFINITY),
         nalgebra::Vector3::repeat(f64::NEG_INFINITY),
@@ -724,9 +756,60 @@ fn plan(setup: &Setup) -> Result<Plan<'_>> {
         trace_columns,
         columns,
         plane_kind,
+        stage_friction,
         centre: (lo + hi) * 0.5,
         box_half: ((hi - lo).max() + 1.0) * 2.0,
     })
+}
+
+/// `STAGE_FRICTION`: per stage, and once more for after the last, each material's friction
+/// angle (the Ip2 takes the smaller of two, so they are solved per stage as the scene's are)
+/// and each material pair's μ, both orders, for the interactions that exist.
+fn stage_friction_constants(
+    setup: &Setup,
+    names: &[String],
+    pairs: &[TouchingPair],
+) -> Result<String> {
+    use std::fmt::Write as _;
+    let mut s = String::from("STAGE_FRICTION = [  # per stage, then after the last\n");
+    for k in 0..=setup.stages.len() {
+        let mu = setup.stage_friction(k);
+        let of = |a: usize, b: usize| setup.rule_index[a][b].and_then(|r| mu[r]);
+        let list: Vec<(usize, usize, f64)> = pairs
+            .iter()
+            .map(|(a, b, ..)| (*a, *b, of(*a, *b).map_or(0.0, exact_angle)))
+            .collect();
+        let during = setup
+            .stages
+            .get(k)
+            .map_or("after the last stage".to_string(), |st| {
+                format!("stage `{}`", st.name)
+            });
+        let angles = min_values(names.len(), &list, "friction angle", names)
+            .map_err(|e| unsupported(setup, format!("{during}: {e}")))?;
+        let mut dict = Vec::new();
+        for (a, b, ..) in pairs {
+            if let Some(m) = of(*a, *b) {
+                dict.push(format!("({a}, {b}): {}", real(m)));
+                if a != b {
+                    dict.push(format!("({b}, {a}): {}", real(m)));
+                }
+            }
+        }
+        let _ = writeln!(
+            s,
+            "    dict(angles=[{}], mu={{{}}}),  # {}",
+            angles
+                .iter()
+                .map(|x| real(*x))
+                .collect::<Vec<_>>()
+                .join(", "),
+            dict.join(", "),
+            python_comment(&during)
+        );
+    }
+    s.push(']');
+    Ok(s)
 }
 
 /// What the staged script cannot do.
@@ -1310,16 +1393,26 @@ fn render_body(plan: &Plan, s: &mut String) {
     if plan.staged {
         s.push_str(&staged_constants(setup));
         line(s, "");
-        if setup.track.is_empty() {
+        if let Some(f) = &plan.stage_friction {
+            s.push_str(f);
+            line(s, "");
+        }
+        if setup.track.is_empty() && plan.stage_friction.is_none() {
             s.push_str(BODY_STAGED);
         } else {
-            // Only `crossdem diff` tracks spheres of a staged scene: the rows get their fields
-            // before the run starts, and a scene that tracks nothing keeps the script as it was.
+            // Only `crossdem diff` tracks spheres of a staged scene, and only a scene with
+            // stage contacts changes friction: the definitions go in before the run starts,
+            // and a scene with neither keeps the script as it was.
             let (defs, run) = BODY_STAGED
                 .split_once(STAGED_RUN)
                 .expect("body_staged.py starts its run with begin()");
             s.push_str(defs);
-            s.push_str(STAGED_TRACK);
+            if plan.stage_friction.is_some() {
+                s.push_str(STAGED_FRICTION);
+            }
+            if !setup.track.is_empty() {
+                s.push_str(STAGED_TRACK);
+            }
             s.push_str(STAGED_RUN);
             s.push_str(run);
         }

@@ -119,62 +119,18 @@ fn liggghts_takes_each_stages_friction_with_its_set_up() {
         return;
     };
     let (core, _) = run_core_as(&setup, Engine::Liggghts, &RunOptions::default()).unwrap();
-    // The frictionless consolidation (μ = 0 read at step 0's set-up) to round-off: measured
-    // 0 difference above 1e-9 before t = 0.1 s, as the frictionless specimen above.
-    let end = setup.stages[0].until.max_time;
+    // μ = 0 is read at step 0's set-up, μ = 0.75 at the compression's `run 0` set-up, whose
+    // force evaluation the deck gives the half-step velocities: measured 2.6e-12 of a
+    // column's largest value through the change, up to t = 0.115 s. Between 0.115 and 0.12 s
+    // LIGGGHTS' spin energy jumps by 5e-5 relative while the wall forces stay, the
+    // neighbour-list event of the frictional specimen below; so the comparison stops there.
     assert_step_by_step(
-        "staged, μ = 0 stage: crossdem@liggghts vs LIGGGHTS",
+        "staged, μ = 0 then 0.75: crossdem@liggghts vs LIGGGHTS",
         &core,
         &l,
-        end,
+        0.115,
         1e-8,
     );
-    // After it the deck's `run 0` set-up reads μ = 0.75 back, and its re-evaluation of the
-    // forces at the stage start moves LIGGGHTS off the core: measured 2.7e-4 of the largest
-    // wall force and 4.6e-5 of the spin energy, and a `run 0` alone, with no μ change and no
-    // friction, moves the wall forces by 2e-2 (docs/engines.md). The test that μ was taken
-    // is that LIGGGHTS stays far closer to the core with μ restored than to the core with
-    // μ = 0 kept, which leaves it by 0.15–0.67 of these columns' largest values (by all of
-    // the spin energy, which frictionless spheres never get).
-    let (kept, _) = run_core_as(
-        &scene(|f| {
-            consolidated_without_friction(f);
-            f.stages[1].contacts = f.stages[0].contacts.clone();
-        }),
-        Engine::Liggghts,
-        &RunOptions::default(),
-    )
-    .unwrap();
-    let al = align(&core, &l);
-    let rel = |a: &Trace, name: &str| {
-        let (x, y) = (a.get(name).unwrap(), l.get(name).unwrap());
-        let scale = core
-            .get(name)
-            .unwrap()
-            .iter()
-            .fold(0.0f64, |m, v| m.max(v.abs()));
-        al.pairs
-            .iter()
-            .map(|&(i, j)| (x[i] - y[j]).abs())
-            .fold(0.0f64, f64::max)
-            / scale
-    };
-    for name in ["e_kin_rot", "bottom.fn", "top.fn", "mean_speed"] {
-        let (restored, not) = (rel(&core, name), rel(&kept, name));
-        eprintln!(
-            "staged μ: {name}: LIGGGHTS vs core {restored:.3e}, vs core with μ = 0 kept {not:.3e}"
-        );
-        // 1e-3: about four times the measured 2.7e-4, the set-up's kick grown over the
-        // compression's steps; 100 times that still lies below what keeping μ = 0 gives.
-        assert!(
-            restored <= 1e-3,
-            "{name}: LIGGGHTS leaves the core by {restored:e}"
-        );
-        assert!(
-            not > 100.0 * restored,
-            "{name}: LIGGGHTS is as close to μ = 0 kept ({not:e})"
-        );
-    }
 }
 
 #[test]

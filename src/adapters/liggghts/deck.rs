@@ -80,12 +80,12 @@ pub(super) fn plan_linear(setup: &Setup) -> Result<Plan> {
     let walls = walls(setup, &names, &axes, &acting, &types, staged)?;
     let mut declared = Vec::new();
     declare_conventions(setup, &mut declared, &acting, has_tangential, has_rolling)?;
-    if let Some(names) = super::staged::friction_changes(setup) {
+    if let Some(names) = super::staged::friction_lowered(setup) {
         declared.push(format!(
-            "stage(s) {names} change friction: LIGGGHTS 3.8.0 reads the new coefficientFriction \
-             only at a run's set-up, which re-evaluates the forces of the stage's first step \
-             before its half-kick, so the run leaves the core at that stage start (measured on \
-             tests/scenes/staged.toml: 2.7e-4 of the largest wall force; docs/engines.md)"
+            "stage(s) {names} lower friction: LIGGGHTS 3.8.0 reads the new coefficientFriction \
+             only at a run's set-up, which re-evaluates the forces of t_n with it, so a spring \
+             beyond the new cone is capped for the stage's first half-kick, where the core \
+             kicks with the old cone's force (docs/engines.md#per-stage-friction)"
         ));
     }
     let (columns, omitted) = trace_columns(

@@ -484,14 +484,21 @@ fn render_motion(x: &Expr, out: &mut String) {
     }
 }
 
-/// The stages after the first whose friction differs from the one before, named, or `None`:
-/// where the deck needs a `run 0` set-up to take the new coefficient.
-pub fn friction_changes(setup: &Setup) -> Option<String> {
+/// The stages after the first that lower a rule's friction, named, or `None`: there the
+/// `run 0` set-up caps the springs of t_n at the new cone before the half-kick, where the core
+/// kicks with the forces of the old one (raising μ caps nothing a smaller cone had not).
+pub fn friction_lowered(setup: &Setup) -> Option<String> {
     if setup.stages.is_empty() || !setup.staged_parameters() {
         return None;
     }
+    let lowered = |k: usize| {
+        let (now, before) = (setup.stage_friction(k), setup.stage_friction(k - 1));
+        now.iter()
+            .zip(&before)
+            .any(|(n, b)| matches!((n, b), (Some(n), Some(b)) if n < b))
+    };
     let named: Vec<String> = (1..setup.stages.len())
-        .filter(|&k| setup.stage_friction(k) != setup.stage_friction(k - 1))
+        .filter(|&k| lowered(k))
         .map(|k| format!("`{}`", liggghts_comment(&setup.stages[k].name)))
         .collect();
     (!named.is_empty()).then(|| named.join(", "))
@@ -529,11 +536,24 @@ fn render_stages(x: &Expr, out: &mut String) {
             // LIGGGHTS 3.8.0 reads coefficientFriction into the contact models only at a
             // run's init (`pre no` keeps the old μ, measured): a `run 0` with its set-up takes
             // the redefined matrix, the contact history kept. Its set-up re-evaluates the
-            // forces of t_n with the new μ and v_n in the dashpots, which the first step's
-            // half-kick then uses (docs/engines.md).
-            line!("# this stage's friction: read at the set-up of the run 0 that follows");
+            // forces of t_n, which the first step's half-kick then uses, with the velocities
+            // it finds in the dashpots: so it finds the step's own v_{n−1/2} = v_n − f_n·dt/2m,
+            // and v_n is put back after it (docs/engines.md#per-stage-friction).
+            let half = num(setup.dt / 2.0);
+            line!("# this stage's friction: read at the set-up of the run 0 that follows, whose");
+            line!("# force evaluation sees the half-step velocities the step's own saw");
+            line!("fix             vn all store/state 0 vx vy vz");
+            for c in ["x", "y", "z"] {
+                line!("variable        h{c} atom v{c}-f{c}*{half}/mass");
+            }
+            line!("velocity        all set v_hx v_hy v_hz units box");
             super::deck::friction_matrix(setup, plan, &friction(k), out);
             line!("run             0 post no");
+            for (i, c) in ["x", "y", "z"].iter().enumerate() {
+                line!("variable        r{c} atom f_vn[{}]", i + 1);
+            }
+            line!("velocity        all set v_rx v_ry v_rz units box");
+            line!("unfix           vn");
         }
         let u = &st.until;
         let mut conds = Vec::new();

@@ -84,6 +84,55 @@ fn assert_step_by_step(label: &str, core: &Trace, other: &Trace, until: f64, rel
     }
 }
 
+/// The specimen consolidated without friction (stage 0 sets the grains' μ = 0, so no spring
+/// holds a sphere while the servo packs them), then compressed with the rule's μ = 0.75 back.
+fn consolidated_without_friction(f: &mut scene::SceneFile) {
+    f.stages[0].contacts = vec![scene::format::StageContactSpec {
+        between: ["grain".into(), "grain".into()],
+        mu: 0.0,
+    }];
+}
+
+#[test]
+fn yade_takes_each_stages_friction_step_by_step_with_the_core() {
+    let setup = scene(consolidated_without_friction);
+    let Some(y) = engine_trace(&setup, Engine::Yade) else {
+        return;
+    };
+    let (core, _) = run_core_as(&setup, Engine::Yade, &RunOptions::default()).unwrap();
+    // Measured 2e-11 of a column's largest value over both stages (μ = 0, then 0.75 set on
+    // the materials and every interaction at the stage start): the round-off of the run with
+    // one friction, so the same 1e-9.
+    assert_step_by_step(
+        "staged, μ = 0 then 0.75: crossdem@yade vs YADE",
+        &core,
+        &y,
+        f64::INFINITY,
+        1e-9,
+    );
+}
+
+#[test]
+fn liggghts_takes_each_stages_friction_with_its_set_up() {
+    let setup = scene(consolidated_without_friction);
+    let Some(l) = engine_trace(&setup, Engine::Liggghts) else {
+        return;
+    };
+    let (core, _) = run_core_as(&setup, Engine::Liggghts, &RunOptions::default()).unwrap();
+    // μ = 0 is read at step 0's set-up, μ = 0.75 at the compression's `run 0` set-up, whose
+    // force evaluation the deck gives the half-step velocities: measured 2.6e-12 of a
+    // column's largest value through the change, up to t = 0.115 s. Between 0.115 and 0.12 s
+    // LIGGGHTS' spin energy jumps by 5e-5 relative while the wall forces stay, the
+    // neighbour-list event of the frictional specimen below; so the comparison stops there.
+    assert_step_by_step(
+        "staged, μ = 0 then 0.75: crossdem@liggghts vs LIGGGHTS",
+        &core,
+        &l,
+        0.115,
+        1e-8,
+    );
+}
+
 #[test]
 fn yade_runs_the_stages_step_by_step_with_the_core() {
     let setup = scene(|_| {});

@@ -389,9 +389,9 @@ fn measured(stderr: &str, summary: &Path) -> String {
 }
 
 /// How long one engine run may take before the harness calls it hung. The longest run here,
-/// YADE's 428,000 steps of `kn-1e13`, takes 37 s wall (28.7 s user) on a lightly loaded core but passed 120 s
-/// on this 2-core machine with two other builds running: the limit is for a hang, not a
-/// measure of speed.
+/// YADE's 428,000 steps of `kn-1e13`, takes 37 s wall (28.7 s user) on a lightly loaded core
+/// but passed 120 s on this 2-core machine with two other builds running: the limit is for a
+/// hang, not a measure of speed.
 const RUN_TIMEOUT_S: &str = "600";
 
 /// The verdict and the measured value of one run.

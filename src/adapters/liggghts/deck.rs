@@ -15,8 +15,8 @@ use crate::scene::{
 use std::fmt::Write as _;
 
 use super::plan::{
-    contact_output, on_off, tracked, AtomType, Plan, Quantity, Wall, DECK, LOG, MAX_TYPES, PACKING,
-    PAIRS, THERMO,
+    contact_output, matrix, on_off, tracked, AtomType, Plan, Quantity, Wall, DECK, LOG, MAX_TYPES,
+    PACKING, PAIRS, THERMO,
 };
 
 fn unsupported(setup: &Setup, why: impl Into<String>) -> Error {
@@ -597,26 +597,6 @@ fn type_rule<'a>(
     setup.rule(a.material, b.material)
 }
 
-/// `fix p_mu`, the Coulomb coefficient of each type pair, with `mu[r]` for rule r (a rule
-/// without a tangential slot, and two planes, get 0): the scene's, or a stage's
-/// ([`Setup::stage_friction`]).
-pub(super) fn friction_matrix(setup: &Setup, plan: &Plan, mu: &[Option<f64>], out: &mut String) {
-    let nt = plan.types.len();
-    let of = |i: usize, j: usize| {
-        let (a, b) = (&plan.types[i], &plan.types[j]);
-        if a.plane && b.plane {
-            return 0.0;
-        }
-        setup.rule_index[a.material][b.material]
-            .and_then(|r| mu[r])
-            .unwrap_or(0.0)
-    };
-    let m: Vec<Vec<f64>> = (0..nt)
-        .map(|i| (0..nt).map(|j| of(i, j)).collect())
-        .collect();
-    matrix(out, "p_mu", "coefficientFriction", &m);
-}
-
 /// c_n of a type pair, by the core's own mixing (bit for bit what the core uses).
 fn type_cn(setup: &Setup, types: &[AtomType], i: usize, j: usize) -> f64 {
     let Some(r) = type_rule(setup, types, i, j) else {
@@ -673,23 +653,6 @@ fn describe_rule(r: &ContactRule, m_eff: Option<f64>) -> String {
             "no clamp"
         }
     )
-}
-
-/// A `fix property/global … peratomtypepair` with one matrix row per continuation line.
-fn matrix(out: &mut String, id: &str, name: &str, m: &[Vec<f64>]) {
-    let n = m.len();
-    let _ = write!(
-        out,
-        "fix {id} all property/global {name} peratomtypepair {n}"
-    );
-    for row in m {
-        out.push_str(" &\n   ");
-        for v in row {
-            out.push(' ');
-            out.push_str(&num(*v));
-        }
-    }
-    out.push('\n');
 }
 
 /// [`super::render`] of a linear scene (and the skeleton a Hertz deck is rewritten from).

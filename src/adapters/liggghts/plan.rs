@@ -219,3 +219,40 @@ fn field_var(f: Field) -> &'static str {
         Field::Fz => "fz",
     }
 }
+
+/// `fix p_mu`, the Coulomb coefficient of each type pair, with `mu[r]` for rule r (a rule
+/// without a tangential slot, and two planes, get 0): the scene's, or a stage's
+/// ([`Setup::stage_friction`]).
+pub(crate) fn friction_matrix(setup: &Setup, plan: &Plan, mu: &[Option<f64>], out: &mut String) {
+    let nt = plan.types.len();
+    let of = |i: usize, j: usize| {
+        let (a, b) = (&plan.types[i], &plan.types[j]);
+        if a.plane && b.plane {
+            return 0.0;
+        }
+        setup.rule_index[a.material][b.material]
+            .and_then(|r| mu[r])
+            .unwrap_or(0.0)
+    };
+    let m: Vec<Vec<f64>> = (0..nt)
+        .map(|i| (0..nt).map(|j| of(i, j)).collect())
+        .collect();
+    matrix(out, "p_mu", "coefficientFriction", &m);
+}
+
+/// A `fix property/global … peratomtypepair` with one matrix row per continuation line.
+pub(crate) fn matrix(out: &mut String, id: &str, name: &str, m: &[Vec<f64>]) {
+    let n = m.len();
+    let _ = write!(
+        out,
+        "fix {id} all property/global {name} peratomtypepair {n}"
+    );
+    for row in m {
+        out.push_str(" &\n   ");
+        for v in row {
+            out.push(' ');
+            out.push_str(&num(*v));
+        }
+    }
+    out.push('\n');
+}

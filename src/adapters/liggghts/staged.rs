@@ -514,7 +514,7 @@ fn render_stages(x: &Expr, out: &mut String) {
     let friction = |k: usize| setup.stage_friction(k);
     if setup.staged_parameters() && friction(0) != friction(setup.stages.len()) {
         line!("# the first stage's friction, read by the set-up of step 0");
-        super::deck::friction_matrix(setup, plan, &friction(0), out);
+        super::plan::friction_matrix(setup, plan, &friction(0), out);
     }
     line!("# step 0: set-up and its thermo row");
     line!("run             0 post no");
@@ -547,7 +547,7 @@ fn render_stages(x: &Expr, out: &mut String) {
                 line!("variable        h{c} atom v{c}-f{c}*{half}/mass");
             }
             line!("velocity        all set v_hx v_hy v_hz units box");
-            super::deck::friction_matrix(setup, plan, &friction(k), out);
+            super::plan::friction_matrix(setup, plan, &friction(k), out);
             line!("run             0 post no");
             for (i, c) in ["x", "y", "z"].iter().enumerate() {
                 line!("variable        r{c} atom f_vn[{}]", i + 1);

@@ -242,13 +242,18 @@ fn a_stage_without_friction_is_the_frictionless_rule_and_the_next_restores_it() 
         "void ratio {e0} at the end of the frictionless consolidation"
     );
 
-    // The engines do not run it yet, and say so.
-    for engine in [crossdem::run::Engine::Yade, crossdem::run::Engine::Liggghts] {
-        let e = crossdem::adapters::generate(&frictionless, engine)
-            .err()
-            .unwrap()
-            .to_string();
-        assert!(e.contains("stages[].contacts"), "{e}");
+    // Both engines take a stage's friction (docs/engines.md, "Per-stage friction"; held to the
+    // core step by step in tests/staged.rs): their scripts and decks set it.
+    for (engine, set_by) in [
+        (crossdem::run::Engine::Yade, "tangensOfFrictionAngle"),
+        (crossdem::run::Engine::Liggghts, "coefficientFriction"),
+    ] {
+        let g = crossdem::adapters::generate(&frictionless, engine)
+            .unwrap_or_else(|e| panic!("{engine:?}: {e}"));
+        assert!(
+            g.main().contains(set_by),
+            "{engine:?} does not set {set_by}"
+        );
     }
     // A bad override is a scene error naming its field.
     for (mat, mu, field) in [

@@ -15,8 +15,8 @@ use crate::scene::{
 use std::fmt::Write as _;
 
 use super::plan::{
-    contact_output, matrix, on_off, tracked, AtomType, Plan, Quantity, Wall, DECK, LOG, MAX_TYPES,
-    PACKING, PAIRS, THERMO,
+    contact_output, friction_matrix, matrix, on_off, tracked, AtomType, Plan, Quantity, Wall, DECK,
+    LOG, MAX_TYPES, PACKING, PAIRS, THERMO,
 };
 
 fn unsupported(setup: &Setup, why: impl Into<String>) -> Error {
@@ -949,12 +949,13 @@ fn render_contact_law(setup: &Setup, plan: &Plan, s: &mut String) -> String {
         &mat(&|i, j| type_cn(setup, &plan.types, i, j)),
     );
     matrix(s, "p_gt", "gammat_abs", &mat(&|_, _| 0.0));
-    matrix(
-        s,
-        "p_mu",
-        "coefficientFriction",
-        &mat(&|i, j| rule(i, j).and_then(|r| r.tangential).map_or(0.0, |t| t.mu)),
-    );
+    // The rules' own μ; a stage's replaces it through the same matrix (staged.rs).
+    let mu: Vec<Option<f64>> = setup
+        .rules
+        .iter()
+        .map(|r| r.tangential.map(|t| t.mu))
+        .collect();
+    friction_matrix(setup, plan, &mu, s);
     if plan.rolling {
         matrix(
             s,

@@ -231,6 +231,9 @@ pub struct AdapterOptions {
     /// files get the per-contact output only when this is asked, so a normal run's script or
     /// deck is the same file it always was.
     pub contacts: bool,
+    /// Write and read back every sphere's radius, position, velocity and spin on every trace
+    /// row (`run --vtk`), as `contacts`: only a run that asks gets the extra output.
+    pub particles: bool,
     /// Show the run's status line on stderr while the engine runs, when stderr is a terminal
     /// ([`progress`]): off where several engines run at once (`verify`) or output is quiet.
     pub progress: bool,
@@ -299,6 +302,105 @@ pub struct ExternalRun {
     pub guards: crate::guards::GuardReport,
     /// Every contact's state at every step, when [`AdapterOptions::contacts`] asked for it.
     pub contacts: Option<ContactLog>,
+    /// Every sphere at every trace row, when [`AdapterOptions::particles`] asked for it.
+    pub particles: Option<Vec<ParticleFrame>>,
+}
+
+/// Every sphere's state at one trace row as an engine wrote it, in the scene's sphere order
+/// (the engine's own ids mapped back; wall and mesh bodies are not spheres and not here).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParticleFrame {
+    pub step: u64,
+    /// The trace row's time, s.
+    pub time: f64,
+    pub radius: Vec<f64>,
+    pub position: Vec<nalgebra::Vector3<f64>>,
+    /// Synchronous velocities v_n (YADE's half-step ones advanced by a_n·dt/2, as its trace).
+    pub velocity: Vec<nalgebra::Vector3<f64>>,
+    pub spin: Vec<nalgebra::Vector3<f64>>,
+}
+
+/// Values per sphere of an engine's per-particle output: the scene's sphere index, radius,
+/// position, velocity, spin.
+pub const PARTICLE_VALUES: usize = 11;
+
+/// An engine's per-particle output as frames, checked whole: one block per trace row (the
+/// trace's steps, no more, no fewer), in each block exactly one entry per sphere of the scene,
+/// every value finite and every radius positive. `blocks` holds per step the entries as the
+/// engine wrote them, the first value the scene's sphere index; `rows` the trace's (step,
+/// time). Anything else is a cut or garbled file and an error naming `path`.
+pub fn particle_frames(
+    path: &Path,
+    blocks: &std::collections::BTreeMap<u64, Vec<Vec<f64>>>,
+    spheres: usize,
+    rows: &[(u64, f64)],
+) -> std::result::Result<Vec<ParticleFrame>, String> {
+    use nalgebra::Vector3;
+    let file = path.display();
+    if let Some(extra) = blocks.keys().find(|s| !rows.iter().any(|(r, _)| r == *s)) {
+        return Err(format!(
+            "{file}: a block for step {extra}, which is not a row of the trace"
+        ));
+    }
+    let mut frames = Vec::with_capacity(rows.len());
+    for &(step, time) in rows {
+        let Some(block) = blocks.get(&step) else {
+            return Err(format!(
+                "{file}: no block for step {step}, which the trace has (a cut file)"
+            ));
+        };
+        if block.len() != spheres {
+            return Err(format!(
+                "{file}: step {step} has {} entries, the scene {spheres} spheres",
+                block.len()
+            ));
+        }
+        let mut seen = vec![None; spheres];
+        for e in block {
+            if e.len() != PARTICLE_VALUES {
+                return Err(format!(
+                    "{file}: step {step}: an entry of {} values, not {PARTICLE_VALUES}",
+                    e.len()
+                ));
+            }
+            if let Some(x) = e.iter().find(|x| !x.is_finite()) {
+                return Err(format!("{file}: step {step}: `{x}` is not finite"));
+            }
+            let k = e[0] as usize;
+            if e[0] != k as f64 || k >= spheres {
+                return Err(format!(
+                    "{file}: step {step}: sphere {} is not one of 0..{spheres}",
+                    e[0]
+                ));
+            }
+            if seen[k].is_some() {
+                return Err(format!("{file}: step {step}: sphere {k} listed twice"));
+            }
+            if e[1] <= 0.0 {
+                return Err(format!(
+                    "{file}: step {step}: sphere {k} has radius {}, not > 0",
+                    e[1]
+                ));
+            }
+            seen[k] = Some(e);
+        }
+        // Every slot is filled: as many entries as spheres, none twice.
+        let e: Vec<&Vec<f64>> = seen.into_iter().flatten().collect();
+        let v3 = |i: usize| -> Vec<Vector3<f64>> {
+            e.iter()
+                .map(|x| Vector3::new(x[i], x[i + 1], x[i + 2]))
+                .collect()
+        };
+        frames.push(ParticleFrame {
+            step,
+            time,
+            radius: e.iter().map(|x| x[1]).collect(),
+            position: v3(2),
+            velocity: v3(5),
+            spin: v3(8),
+        });
+    }
+    Ok(frames)
 }
 
 /// Which bodies a contact joins, by identity (never by the order an engine lists it in): two

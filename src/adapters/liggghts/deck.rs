@@ -128,6 +128,7 @@ pub(super) fn plan_linear(setup: &Setup) -> Result<Plan> {
         steps: setup.steps,
         staged,
         contacts: false,
+        particles: false,
     })
 }
 
@@ -1137,6 +1138,9 @@ fn render_trace(setup: &Setup, plan: &Plan, s: &mut String) {
     }
     if plan.contacts {
         s.push_str(&contact_output(plan, true, false));
+    }
+    if plan.particles {
+        s.push_str(&super::plan::particle_output(plan));
     }
 }
 

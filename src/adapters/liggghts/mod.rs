@@ -346,6 +346,7 @@ pub fn run(setup: &Setup, opts: &AdapterOptions) -> Result<ExternalRun> {
     })?;
     let mut plan = plan(setup)?;
     plan.contacts = opts.contacts;
+    plan.particles = opts.particles;
     let generated = render(setup, &plan);
     let work = WorkDir::new(ENGINE, &setup.name, opts.keep)?;
     generated.write_to(work.path())?;
@@ -451,6 +452,25 @@ pub fn run(setup: &Setup, opts: &AdapterOptions) -> Result<ExternalRun> {
             &done.stderr,
         ));
     }
+    let particles = if plan.particles {
+        let steps: Vec<(u64, f64)> = rows
+            .iter()
+            .zip(trace.time())
+            .map(|(r, &t)| (r[0] as u64, t))
+            .collect();
+        match parse::read_particles(&dir.join(plan::PARTICLES), setup, &steps) {
+            Ok(p) => Some(p),
+            Err(e) => {
+                return Err(fail(
+                    work,
+                    format!("truncated or unreadable particle output: {e}"),
+                    &done.stderr,
+                ))
+            }
+        }
+    } else {
+        None
+    };
     let guards = match super::guard_output(setup, &trace, ENGINE) {
         Ok(g) => g,
         Err(why) => {
@@ -482,5 +502,6 @@ pub fn run(setup: &Setup, opts: &AdapterOptions) -> Result<ExternalRun> {
         workdir: work.finish(),
         guards,
         contacts,
+        particles,
     })
 }

@@ -350,6 +350,21 @@ pub fn read_dump(path: &Path, fields: usize) -> Result<DumpBlocks, String> {
     Ok(out)
 }
 
+/// Every sphere on every thermo row from a `run --vtk` deck's dump ([`super::plan::PARTICLES`]),
+/// checked whole ([`crate::adapters::particle_frames`]): atom ID i is the scene's sphere i − 1
+/// (planes are wall fixes, not atoms). `rows` are the thermo rows' steps with the trace's times.
+pub fn read_particles(
+    path: &Path,
+    setup: &Setup,
+    rows: &[(u64, f64)],
+) -> Result<Vec<crate::adapters::ParticleFrame>, String> {
+    let mut blocks = read_dump(path, super::plan::PARTICLE_FIELDS)?;
+    for e in blocks.values_mut().flatten() {
+        e[0] -= 1.0;
+    }
+    crate::adapters::particle_frames(path, &blocks, setup.spheres.len(), rows)
+}
+
 /// Every contact of every step `steps` lists, from a diff-mode deck's dumps (see
 /// [`super::plan::CONTACTS`]), keyed by the bodies' identities and turned to the forces on the
 /// second body. A step the thermo log has and a dump lacks is a truncated run, and an error.
@@ -511,6 +526,55 @@ mod tests {
         let p = dir.path().join("d.txt");
         std::fs::write(&p, text).unwrap();
         read_dump(&p, 3)
+    }
+
+    fn particles(text: &str) -> Result<Vec<crate::adapters::ParticleFrame>, String> {
+        let setup = crate::cases::load("oblique-stick").unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("particles.txt");
+        std::fs::write(&p, text).unwrap();
+        super::read_particles(&p, &setup, &[(0, 0.0), (5, 5e-6)])
+    }
+
+    fn block(step: u64, atoms: &[&str]) -> String {
+        format!(
+            "ITEM: TIMESTEP\n{step}\nITEM: NUMBER OF ATOMS\n{}\nITEM: BOX BOUNDS mm mm mm\n\
+             0 1\n0 1\n0 1\nITEM: ATOMS id radius x y z vx vy vz omegax omegay omegaz\n{}\n",
+            atoms.len(),
+            atoms.join("\n")
+        )
+    }
+
+    /// The `--vtk` dump is read only whole: a frame from a cut block, a NaN, a missing or
+    /// doubled atom, or a row the trace lacks would put a state in ParaView no engine had.
+    #[test]
+    fn a_particle_dump_is_whole_and_finite_or_an_error() {
+        let a1 = "1 0.005 0 0 0.1 1 0 0 0 0 0";
+        let a2 = "2 0.005 0.02 0 0.1 -1 0 0 0 0 3";
+        let ok = particles(&(block(0, &[a2, a1]) + &block(5, &[a1, a2]))).unwrap();
+        assert_eq!(ok.len(), 2);
+        // ID 2 is the scene's sphere 1, whatever order the block lists it in.
+        assert_eq!(ok[0].velocity[1].x, -1.0);
+        assert_eq!(ok[1].spin[1].z, 3.0);
+        assert_eq!(ok[1].time, 5e-6);
+        let e = particles(&block(0, &[a1, a2])).unwrap_err();
+        assert!(e.contains("no block for step 5"), "{e}");
+        let cut = block(0, &[a1, a2]) + &block(5, &[a1, a2]);
+        let e = particles(&cut[..cut.len() - 10]).unwrap_err();
+        assert!(e.contains("particles.txt") && e.contains("not 11"), "{e}");
+        let e = particles(&(block(0, &[a1, a2]) + &block(5, &[a1, a1]))).unwrap_err();
+        assert!(e.contains("sphere 0 listed twice"), "{e}");
+        let e = particles(&(block(0, &[a1, a2]) + &block(5, &[a1]))).unwrap_err();
+        assert!(e.contains("1 entries, the scene 2 spheres"), "{e}");
+        let nan = "2 0.005 nan 0 0.1 -1 0 0 0 0 3";
+        let e = particles(&(block(0, &[a1, a2]) + &block(5, &[a1, nan]))).unwrap_err();
+        assert!(e.contains("not finite"), "{e}");
+        let e = particles(&(block(0, &[a1, "3 0.005 0 0 0 0 0 0 0 0 0"]) + &block(5, &[a1, a2])))
+            .unwrap_err();
+        assert!(e.contains("sphere 2 is not one of 0..2"), "{e}");
+        let e = particles(&(block(0, &[a1, a2]) + &block(5, &[a1, a2]) + &block(7, &[a1, a2])))
+            .unwrap_err();
+        assert!(e.contains("step 7, which is not a row"), "{e}");
     }
 
     const HEAD: &str = "ITEM: TIMESTEP\n7\nITEM: NUMBER OF ENTRIES\n2\nITEM: BOX BOUNDS mm mm mm\n\

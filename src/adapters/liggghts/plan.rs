@@ -17,6 +17,8 @@ pub const PAIRS: &str = "pairs.txt";
 /// every sphere's overlap and stored wall force (`wall_<id>.txt`).
 pub const CONTACTS: &str = "contacts.txt";
 pub const WALL_CONTACTS: &str = "wall_contacts.txt";
+/// `run --vtk` only: every sphere's radius, position, velocity and spin on each thermo row.
+pub const PARTICLES: &str = "particles.txt";
 pub const LOG: &str = "log.lammps";
 
 /// Most atom types a deck may use. Every property is a types × types matrix, and a damping
@@ -112,6 +114,9 @@ pub struct Plan {
     /// Every contact every step (`crossdem diff`, [`crate::adapters::AdapterOptions::contacts`]);
     /// false for every other run, whose deck is then the one it always was.
     pub contacts: bool,
+    /// Every sphere on every thermo row (`run --vtk`,
+    /// [`crate::adapters::AdapterOptions::particles`]); false otherwise, as `contacts`.
+    pub particles: bool,
 }
 
 impl Plan {
@@ -173,6 +178,37 @@ pub fn contact_output(plan: &Plan, pairs: bool, mesh_walls: bool) -> String {
             );
         }
     }
+    s
+}
+
+/// Values per atom of the [`PARTICLES`] dump: ID, radius, position, velocity, spin.
+pub const PARTICLE_FIELDS: usize = 11;
+
+/// The per-atom dump of a `run --vtk` deck ([`PARTICLES`]): written on the steps the thermo
+/// rows have, every `every` and the last (a dump's own `every` would miss a last step that is
+/// not a multiple; `v_pnext` is the plain pair dump's schedule, which a staged deck's chunks
+/// keep too, since they stop at multiples of `every` or at the last step). Sorted by ID, so a
+/// block under MPI is in the scene's order too, and %.17g, so every double reads back exactly.
+pub fn particle_output(plan: &Plan) -> String {
+    let (e, n) = (plan.every, plan.steps);
+    let mut s = String::new();
+    s.push_str("# ---- crossdem run --vtk: every sphere on each thermo row ----\n");
+    let _ = writeln!(
+        s,
+        "variable        pnext equal (floor(step/{e})+1)*{e}*((floor(step/{e})+1)*{e}<{n})+{n}*((floor(step/{e})+1)*{e}>={n})*(step<{n})+(step+{e})*(step>={n})"
+    );
+    let _ = writeln!(
+        s,
+        "dump            dp all custom 1 {PARTICLES} id radius x y z vx vy vz omegax omegay omegaz"
+    );
+    let format = (1..PARTICLE_FIELDS)
+        .map(|_| "%.17g")
+        .collect::<Vec<_>>()
+        .join(" ");
+    let _ = writeln!(
+        s,
+        "dump_modify     dp every v_pnext first yes sort id format \"%d {format}\""
+    );
     s
 }
 

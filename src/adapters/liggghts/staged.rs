@@ -482,6 +482,9 @@ fn render_motion(x: &Expr, out: &mut String) {
         line!("compute         pgl all pair/gran/local id force_normal force_tangential history delta");
         out.push_str(&super::plan::contact_output(plan, true, true));
     }
+    if plan.particles {
+        out.push_str(&super::plan::particle_output(plan));
+    }
 }
 
 /// The stages after the first that lower a rule's friction, named, or `None`: there the

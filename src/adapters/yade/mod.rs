@@ -587,16 +587,95 @@ os.replace('contacts.csv.part', 'contacts.csv')
 /// The interactions file of a diff-mode run.
 pub const CONTACTS: &str = "contacts.csv";
 
+/// `run --vtk`'s particle recorder: on each trace row, every sphere's radius, position x_n and
+/// synchronous velocity and spin (the trace's own v_n = v_{n−1/2} + a_n·dt/2), as
+/// `step,k,r,x,y,z,vx,vy,vz,wx,wy,wz` lines with k the scene's sphere index, and one `step,end`
+/// line closing each row, so that a cut file is seen as cut. Written as the run goes (a
+/// 6,750-sphere specimen's frames would not fit in memory), under a `.part` name until the run
+/// is over. Put before the run; [`PARTICLE_HOOK`] or [`PARTICLE_HOOK_STAGED`] calls it.
+const PARTICLE_RECORDER: &str = r#"
+# ---- crossdem run --vtk: every sphere on each trace row: radius, position, synchronous
+# velocity and spin, by the scene's sphere index ----
+particle_file = open('particles.csv.part', 'w')
+
+
+def record_particles():
+    n = str(O.iter)
+    half = DT / 2
+    for k, bid in enumerate(spheres):
+        b = O.bodies[bid]
+        s = b.state
+        if b.dynamic:
+            v = s.vel + (O.forces.f(bid, sync=True) / s.mass + GRAVITY) * half
+            w = s.angVel + O.forces.t(bid, sync=True) / s.inertia[0] * half
+        else:
+            v, w = s.vel, s.angVel
+        cells = [b.shape.radius, s.pos[0], s.pos[1], s.pos[2], v[0], v[1], v[2], w[0], w[1], w[2]]
+        particle_file.write(','.join([n, str(k)] + [text(x) for x in cells]) + '\n')
+    particle_file.write(n + ',end\n')
+"#;
+
+/// The plain body's rows are appended by `record()`, which returns early on most steps: the
+/// particles follow a row only where one was appended.
+const PARTICLE_HOOK: &str = r#"
+trace_record = record
+
+
+def record():
+    before = len(rows)
+    trace_record()
+    if len(rows) > before:
+        record_particles()
+
+"#;
+
+/// The staged body writes a row in `row()`, and only there.
+const PARTICLE_HOOK_STAGED: &str = r#"
+particle_row = row
+
+
+def row(*measured):
+    particle_row(*measured)
+    record_particles()
+
+"#;
+
+/// Written after everything else: the particle file closed and given its name.
+const PARTICLE_WRITER: &str = r#"
+particle_file.close()
+os.replace('particles.csv.part', 'particles.csv')
+"#;
+
+/// The particle file of a `run --vtk` run.
+pub const PARTICLES: &str = "particles.csv";
+
 /// The script and packing for a scene, or why YADE cannot run it exactly.
 pub fn generate(setup: &Setup) -> Result<Generated> {
-    generate_for(setup, false)
+    generate_for(setup, &AdapterOptions::default())
 }
 
-/// [`generate`], with `contacts` (`crossdem diff`) the interaction recorder added: a normal
-/// run's script is the same file without it.
-pub fn generate_for(setup: &Setup, contacts: bool) -> Result<Generated> {
+/// [`generate`], with the interaction recorder (`opts.contacts`, `crossdem diff`) and the
+/// particle recorder (`opts.particles`, `run --vtk`) added as asked: a normal run's script is
+/// the same file without them.
+pub fn generate_for(setup: &Setup, opts: &AdapterOptions) -> Result<Generated> {
     let mut g = generate_plain(setup)?;
-    if contacts {
+    if opts.particles {
+        let script = &mut g.files[0].1;
+        let (at, hook) = if setup.stages.is_empty() {
+            let at = script
+                .rfind(RUN_LINE)
+                .expect("both script bodies start their run with O.run(NSTEPS + 1, True)");
+            (at, PARTICLE_HOOK)
+        } else {
+            let at = script
+                .rfind(STAGED_RUN)
+                .expect("body_staged.py starts its run with begin()");
+            (at, PARTICLE_HOOK_STAGED)
+        };
+        script.insert_str(at, &format!("{PARTICLE_RECORDER}{hook}"));
+        script.push_str(PARTICLE_WRITER);
+    }
+    if opts.contacts {
         let script = &mut g.files[0].1;
         let at = script
             .rfind(RUN_LINE)
@@ -1466,7 +1545,7 @@ pub fn run(setup: &Setup, opts: &AdapterOptions) -> Result<ExternalRun> {
         engine: ENGINE.into(),
         why,
     })?;
-    let generated = generate_for(setup, opts.contacts)?;
+    let generated = generate_for(setup, opts)?;
     let work = WorkDir::new(ENGINE, &setup.name, opts.keep)?;
     generated.write_to(work.path())?;
     let inv = process::Invocation {
@@ -1552,6 +1631,28 @@ pub fn run(setup: &Setup, opts: &AdapterOptions) -> Result<ExternalRun> {
             } else {
                 None
             };
+            let particles = if opts.particles {
+                let rows: Vec<(u64, f64)> = trace
+                    .time()
+                    .iter()
+                    .map(|&t| ((t / setup.dt).round() as u64, t))
+                    .collect();
+                match read_particles(&work.path().join(PARTICLES), setup, &rows) {
+                    Ok(p) => Some(p),
+                    Err(e) => {
+                        let dir = kept(work);
+                        return Err(engine_error(
+                            ENGINE,
+                            setup,
+                            format!("truncated or unreadable particle output: {e}"),
+                            &done.stderr,
+                            dir.as_deref(),
+                        ));
+                    }
+                }
+            } else {
+                None
+            };
             Ok(ExternalRun {
                 trace,
                 columns: generated.columns.clone(),
@@ -1560,6 +1661,7 @@ pub fn run(setup: &Setup, opts: &AdapterOptions) -> Result<ExternalRun> {
                 workdir: kept(work),
                 guards,
                 contacts,
+                particles,
             })
         }
     }
@@ -1754,6 +1856,108 @@ pub fn read_contacts(path: &Path, setup: &Setup, rows: usize) -> Result<ContactL
         ));
     }
     Ok(log)
+}
+
+/// The particle file a `run --vtk` script wrote ([`PARTICLE_RECORDER`]) as frames, one per
+/// trace row ([`crate::adapters::particle_frames`]): every row closed by its `end` line, every
+/// line complete, every number finite. `rows` are the trace's steps and times.
+pub fn read_particles(
+    path: &Path,
+    setup: &Setup,
+    rows: &[(u64, f64)],
+) -> Result<Vec<super::ParticleFrame>, String> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("{} not written: {e}", path.display()))?;
+    let bad = |n: usize, what: &str| format!("{}: line {}: {what}", path.display(), n + 1);
+    let mut blocks = std::collections::BTreeMap::new();
+    let mut open: Option<(u64, Vec<Vec<f64>>)> = None;
+    for (n, line) in text.lines().enumerate() {
+        let v: Vec<&str> = line.split(',').collect();
+        let step: u64 = v[0]
+            .parse()
+            .map_err(|_| bad(n, "the iteration is not an integer"))?;
+        match &open {
+            Some((s, _)) if *s != step => {
+                return Err(bad(
+                    n,
+                    &format!("iteration {step} before iteration {s} was closed (a cut row)"),
+                ))
+            }
+            None if blocks.contains_key(&step) => {
+                return Err(bad(n, &format!("iteration {step} written twice")))
+            }
+            None => open = Some((step, Vec::new())),
+            Some(_) => {}
+        }
+        if v.len() == 2 && v[1] == "end" {
+            let (s, e) = open.take().expect("a row is open");
+            blocks.insert(s, e);
+            continue;
+        }
+        if v.len() != super::PARTICLE_VALUES + 1 {
+            return Err(bad(
+                n,
+                &format!(
+                    "{} fields, not {} (a cut line)",
+                    v.len(),
+                    super::PARTICLE_VALUES + 1
+                ),
+            ));
+        }
+        let x = v[1..]
+            .iter()
+            .map(|c| match c.parse::<f64>() {
+                Ok(y) if y.is_finite() => Ok(y),
+                Ok(_) => Err(bad(n, &format!("`{c}` is not finite"))),
+                Err(_) => Err(bad(n, &format!("`{c}` is not a number"))),
+            })
+            .collect::<Result<Vec<f64>, String>>()?;
+        open.as_mut().expect("a row is open").1.push(x);
+    }
+    if let Some((s, _)) = open {
+        return Err(format!(
+            "{}: iteration {s} is not closed (a cut file)",
+            path.display()
+        ));
+    }
+    super::particle_frames(path, &blocks, setup.spheres.len(), rows)
+}
+
+#[cfg(test)]
+mod particle_tests {
+    use super::read_particles;
+
+    /// The particle file is read only whole: every row closed, every line complete and finite,
+    /// every sphere of the scene once per row, one row per trace row.
+    #[test]
+    fn a_particle_file_is_whole_and_finite_or_an_error() {
+        let setup = crate::cases::load("oblique-stick").unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("particles.csv");
+        let read = |text: &str| {
+            std::fs::write(&p, text).unwrap();
+            read_particles(&p, &setup, &[(0, 0.0), (5, 5e-6)])
+        };
+        let s = |n: u64, k: usize| format!("{n},{k},0.5,0,{k},1,2,3,4,5,6,7");
+        let row = |n: u64| format!("{}\n{}\n{n},end\n", s(n, 1), s(n, 0));
+        let ok = read(&(row(0) + &row(5))).unwrap();
+        assert_eq!(ok.len(), 2);
+        assert_eq!(ok[1].step, 5);
+        assert_eq!(ok[1].position[1].y, 1.0);
+        assert_eq!(ok[0].spin[0].z, 7.0);
+        let e = read(&row(0)).unwrap_err();
+        assert!(e.contains("no block for step 5"), "{e}");
+        let e = read(&(row(0) + &s(5, 0) + "\n")).unwrap_err();
+        assert!(e.contains("iteration 5 is not closed"), "{e}");
+        let e = read(&(row(0) + "5,0,0.5,0,1\n5,end\n")).unwrap_err();
+        assert!(e.contains("5 fields, not 12"), "{e}");
+        let e = read(&(row(0) + "5,0,0.5,nan,0,1,2,3,4,5,6,7\n5,end\n")).unwrap_err();
+        assert!(e.contains("not finite"), "{e}");
+        let e = read(&(row(0) + &format!("{}\n5,end\n", s(5, 0)))).unwrap_err();
+        assert!(e.contains("1 entries, the scene 2 spheres"), "{e}");
+        let e = read(&(row(0) + &row(0) + &row(5))).unwrap_err();
+        assert!(e.contains("written twice"), "{e}");
+    }
 }
 
 #[cfg(test)]

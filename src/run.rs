@@ -334,6 +334,35 @@ fn vtk_frame(w: &mut crate::vtk::Writer, world: &World, materials: &[usize]) -> 
     })
 }
 
+/// Bytes an engine's per-particle dump takes per sphere and row, at most: eleven numbers of up
+/// to 25 characters (YADE's high-precision text) and their separators.
+const ENGINE_DUMP_BYTES_PER_SPHERE: f64 = 300.0;
+
+/// An engine's checked per-particle frames as ParaView files, beside the core's under the
+/// engine's name. The engines' dumps carry no contact force per sphere; the materials are the
+/// scene's (the frames are in its sphere order).
+fn write_engine_frames(
+    dir: &Path,
+    stem: &str,
+    setup: &Setup,
+    frames: &[crate::adapters::ParticleFrame],
+) -> Result<()> {
+    let materials: Vec<usize> = setup.spheres.iter().map(|s| s.material).collect();
+    let mut w = crate::vtk::Writer::new(dir, stem)?;
+    for f in frames {
+        w.frame(&crate::vtk::Frame {
+            time: f.time,
+            position: &f.position,
+            radius: &f.radius,
+            velocity: &f.velocity,
+            spin: Some(&f.spin),
+            force: None,
+            material: &materials,
+        })?;
+    }
+    Ok(())
+}
+
 /// Writes the world's state as a crossdem packing, whole or not at all.
 pub fn write_packing(path: &Path, setup: &Setup, w: &World) -> Result<()> {
     let csv = crate::scene::packing::to_csv(setup.spheres.iter().enumerate().map(|(i, s)| {
@@ -565,24 +594,37 @@ pub fn run(setup: &Setup, engine: Engine, opts: &RunOptions) -> Result<Outcome> 
     run_with(setup, engine, opts, &Extras::default())
 }
 
-/// [`run`], with the core's [`Extras`]; the external engines do not write them (yet), so
-/// asking one for them is a usage error, not a silent omission.
+/// [`run`], with the [`Extras`]: the external engines write ParaView files from their own
+/// per-particle dumps; a packing only the core writes, so asking an engine for one is a usage
+/// error, not a silent omission.
 pub fn run_with(
     setup: &Setup,
     engine: Engine,
     opts: &RunOptions,
     extras: &Extras,
 ) -> Result<Outcome> {
-    if engine != Engine::Crossdem && (extras.packing.is_some() || extras.vtk.is_some()) {
+    if engine != Engine::Crossdem && extras.packing.is_some() {
         return Err(Error::Usage(format!(
-            "--write-packing and --vtk write the core's state; {} runs do not write them yet \
-             (run the core, or the core under that engine's conventions with --as)",
+            "--write-packing writes the core's final state; {} runs do not write it (run the \
+             core, or the core under that engine's conventions with --as; --vtk does show an \
+             engine's states)",
             engine.name()
         )));
     }
+    if engine == Engine::Analytic && extras.vtk.is_some() {
+        return Err(Error::Usage(
+            "--vtk writes particles' states; the analytic solution has none to write (run the \
+             core or an engine)"
+                .into(),
+        ));
+    }
     if extras.vtk.is_some() {
         let rows = setup.steps.div_ceil(setup.output_every as u64) + 1;
-        let bytes = crate::vtk::estimate(setup.spheres.len(), rows);
+        let mut bytes = crate::vtk::estimate(setup.spheres.len(), rows);
+        if matches!(engine, Engine::Yade | Engine::Liggghts) {
+            // The engine's own dump sits in its work directory until the frames are written.
+            bytes += rows as f64 * setup.spheres.len() as f64 * ENGINE_DUMP_BYTES_PER_SPHERE;
+        }
         if bytes > opts.limits.disk as f64 {
             return Err(Error::Usage(format!(
                 "--vtk: {rows} frames of {} spheres may take up to {}, above the disk limit of \
@@ -604,12 +646,16 @@ pub fn run_with(
             // The engine's status line stands in for the core's progress bar.
             let adapter = crate::adapters::AdapterOptions {
                 progress: opts.progress,
+                particles: extras.vtk.is_some(),
                 ..opts.adapter.clone()
             };
             let ext = match engine {
                 Engine::Yade => crate::adapters::yade::run(setup, &adapter)?,
                 _ => crate::adapters::liggghts::run(setup, &adapter)?,
             };
+            if let (Some((dir, stem)), Some(frames)) = (&extras.vtk, &ext.particles) {
+                write_engine_frames(dir, stem, setup, frames)?;
+            }
             let wall = ext.wall.as_secs_f64();
             let threads = opts
                 .adapter

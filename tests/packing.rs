@@ -1,6 +1,7 @@
 //! Packings in and out (issue 18): `run --write-packing` writes a state a scene starts from bit
-//! for bit, `run --vtk` writes ParaView files that read back, and the LIGGGHTS data and YADE
-//! text readers take files those engines wrote themselves.
+//! for bit, `run --vtk` writes ParaView files that read back (the core's, and YADE's and
+//! LIGGGHTS' from their own per-particle dumps, beside the core's), and the LIGGGHTS data and
+//! YADE text readers take files those engines wrote themselves.
 
 mod common;
 
@@ -119,8 +120,10 @@ fn vtp_array(doc: &roxmltree::Document, name: &str) -> Vec<Vec<f64>> {
 
 /// Reads a `.pvd` and each `.vtp` it names the way ParaView's XML readers need them: the
 /// collection's files exist, each is `VTKFile type="PolyData"` with one `Piece` whose point
-/// and vertex counts match its arrays.
+/// and vertex counts match its arrays. An engine's frames have no contact force (its dump has
+/// none); the core's do.
 fn read_collection(dir: &Path, stem: &str) -> Vec<(f64, String)> {
+    let has_force = stem.starts_with("crossdem");
     let pvd = std::fs::read_to_string(dir.join(format!("{stem}.pvd"))).unwrap();
     let doc = roxmltree::Document::parse(&pvd).unwrap();
     assert_eq!(doc.root_element().attribute("type"), Some("Collection"));
@@ -146,11 +149,13 @@ fn read_collection(dir: &Path, stem: &str) -> Vec<(f64, String)> {
             piece.attribute("NumberOfVerts"),
             Some(n.to_string().as_str())
         );
-        for name in [
-            "position", "radius", "velocity", "spin", "force", "material",
-        ] {
+        for name in ["position", "radius", "velocity", "spin", "material"] {
             assert_eq!(vtp_array(&doc, name).len(), n, "{f}: {name}");
         }
+        let force = doc
+            .descendants()
+            .any(|n| n.has_tag_name("DataArray") && n.attribute("Name") == Some("force"));
+        assert_eq!(force, has_force, "{f}: a force array exactly where known");
         assert_eq!(vtp_array(&doc, "connectivity").len(), n);
         assert_eq!(vtp_array(&doc, "offsets").last().unwrap()[0], n as f64);
     }
@@ -525,4 +530,203 @@ fn a_jittered_grid_keeps_its_radii_and_never_starts_in_contact() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("no room to jitter"), "{e}");
+}
+
+/// Every frame of a collection: (time, positions, velocities, radii).
+type Frames = Vec<(f64, Vec<Vec<f64>>, Vec<Vec<f64>>, Vec<Vec<f64>>)>;
+
+fn frames_of(dir: &Path, stem: &str) -> Frames {
+    read_collection(dir, stem)
+        .into_iter()
+        .map(|(t, f)| {
+            let text = std::fs::read_to_string(dir.join(f)).unwrap();
+            let doc = roxmltree::Document::parse(&text).unwrap();
+            (
+                t,
+                vtp_array(&doc, "position"),
+                vtp_array(&doc, "velocity"),
+                vtp_array(&doc, "radius"),
+            )
+        })
+        .collect()
+}
+
+/// The largest |Δ| of positions and of velocities between two runs' frames of the same rows
+/// (same times), over the rows with t ≤ `until`.
+fn frame_gap(a: &Frames, b: &Frames, until: f64) -> (f64, f64) {
+    assert_eq!(a.len(), b.len(), "the same rows");
+    let gap = |x: &[Vec<f64>], y: &[Vec<f64>]| {
+        assert_eq!(x.len(), y.len());
+        x.iter()
+            .zip(y)
+            .flat_map(|(p, q)| p.iter().zip(q).map(|(u, v)| (u - v).abs()))
+            .fold(0.0f64, f64::max)
+    };
+    let (mut dx, mut dv) = (0.0f64, 0.0f64);
+    for (fa, fb) in a.iter().zip(b) {
+        assert_eq!(fa.0, fb.0, "frames at the same times");
+        assert_eq!(fa.3, fb.3, "the same radii, in the same order");
+        if fa.0 <= until {
+            dx = dx.max(gap(&fa.1, &fb.1));
+            dv = dv.max(gap(&fa.2, &fb.2));
+        }
+    }
+    (dx, dv)
+}
+
+/// stack9 shortened to 0.2 s (2,000 steps) with a row every 300 steps, so that the last row
+/// (step 2,000) is not a multiple of the output interval and the engines must dump it anyway.
+fn short_stack(d: &Path) {
+    let text =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/stack9.toml"))
+            .unwrap();
+    let text = text
+        .replace("duration = 5.0", "duration = 0.2")
+        .replace("every = 1\n", "every = 300\n");
+    assert!(text.contains("duration = 0.2") && text.contains("every = 300"));
+    std::fs::write(d.join("s9.toml"), text).unwrap();
+}
+
+/// `run --engine yade|liggghts --vtk DIR` writes the engine's states beside the core's: one
+/// frame per trace row at the trace's times, the tracked sphere's z and v_z exactly the
+/// trace's, and every sphere where the core has it to the scene's step-by-step bound.
+#[test]
+fn engine_runs_write_paraview_files_beside_the_cores() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    short_stack(d);
+    crossdem(&["run", "s9.toml", "-q", "--out", "o", "--vtk", "v"], d);
+    let core = frames_of(&d.join("v"), "crossdem");
+    assert_eq!(core.len(), 8, "rows at 0, 300, …, 1,800 and 2,000 steps");
+    for engine in ["yade", "liggghts"] {
+        if !common::have(engine, "its --vtk frames") {
+            continue;
+        }
+        crossdem(
+            &[
+                "run", "s9.toml", "-q", "--out", "o", "--engine", engine, "--vtk", "v",
+            ],
+            d,
+        );
+        let frames = frames_of(&d.join("v"), engine);
+        let trace =
+            crossdem::trace::Trace::read_csv(&d.join("o").join(engine).join("trace.csv")).unwrap();
+        assert_eq!(frames.len(), trace.len(), "{engine}: a frame per trace row");
+        let (t, z, vz) = (
+            trace.get("t").unwrap(),
+            trace.get("top.z").unwrap(),
+            trace.get("top.vz").unwrap(),
+        );
+        for (k, f) in frames.iter().enumerate() {
+            assert_eq!(f.0, t[k], "{engine}: frame {k} at the row's time");
+            // The top sphere is the scene's ninth: the frames are in the scene's order.
+            assert_eq!(
+                f.1[8][2].to_bits(),
+                z[k].to_bits(),
+                "{engine}: top.z row {k}"
+            );
+            assert_eq!(
+                f.2[8][2].to_bits(),
+                vz[k].to_bits(),
+                "{engine}: top.vz row {k}"
+            );
+            assert!(
+                f.3.iter().all(|r| r[0] == 0.5),
+                "{engine}: the scene's radii"
+            );
+        }
+        // The scene holds top.z to 1e-9 m against both engines over [0, 1.5 s] (step by step,
+        // before chaos); every sphere is held to the same here. The laws are the same linear
+        // spring, so what is left is round-off: measured 3.6e-15 m (YADE), 0 (LIGGGHTS).
+        let (dx, dv) = frame_gap(&core, &frames, f64::INFINITY);
+        eprintln!("stack9, 0.2 s: crossdem vs {engine}: |Δx| ≤ {dx:e} m, |Δv| ≤ {dv:e} m/s");
+        assert!(dx <= 1e-9, "{engine}: positions differ by {dx:e} m");
+        // Velocities: measured 2.5e-13 m/s (YADE), 6e-16 (LIGGGHTS); held to the position
+        // bound per unit of the run's 0.2 s, 5e-9 m/s.
+        assert!(dv <= 5e-9, "{engine}: velocities differ by {dv:e} m/s");
+    }
+}
+
+/// The staged specimen of tests/staged.rs (27 spheres, μ = 0 while the servo consolidates, the
+/// rule's μ = 0.75 back for the compression), in each engine and in the core under that
+/// engine's conventions, both with --vtk: the staged script's and deck's particle output, and
+/// LIGGGHTS' friction change (its `run 0` set-up with half-step velocities) leaves no trace in
+/// the frames.
+#[test]
+fn staged_engine_frames_follow_the_core_under_their_conventions() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/scenes/staged.toml"),
+    )
+    .unwrap();
+    let until = "until = { stress_tolerance = 0.01, mean_speed_below = 1e-6, max_time = 0.1 }\n";
+    assert!(text.contains(until));
+    let text = text.replace(
+        until,
+        &format!("{until}contacts = [{{ between = [\"grain\", \"grain\"], mu = 0.0 }}]\n"),
+    );
+    std::fs::write(d.join("st.toml"), text).unwrap();
+    // Up to where tests/staged.rs compares each engine step by step: YADE the whole run, LIGGGHTS
+    // until its neighbour-list event after 0.115 s.
+    for (engine, until) in [("yade", f64::INFINITY), ("liggghts", 0.115)] {
+        if !common::have(engine, "its staged --vtk frames") {
+            continue;
+        }
+        crossdem(
+            &[
+                "run", "st.toml", "-q", "--out", "o", "--engine", engine, "--vtk", "v",
+            ],
+            d,
+        );
+        crossdem(
+            &[
+                "run", "st.toml", "-q", "--out", "o", "--as", engine, "--vtk", "v",
+            ],
+            d,
+        );
+        let frames = frames_of(&d.join("v"), engine);
+        let core = frames_of(&d.join("v"), &format!("crossdem@{engine}"));
+        let trace =
+            crossdem::trace::Trace::read_csv(&d.join("o").join(engine).join("trace.csv")).unwrap();
+        assert_eq!(frames.len(), trace.len(), "{engine}: a frame per trace row");
+        assert_eq!(frames.len(), 26, "{engine}: 1,250 steps, a row every 50");
+        // tests/staged.rs holds every column to 1e-9 (YADE) and 1e-8 (LIGGGHTS) of its largest
+        // value; the positions here to 1e-9 of the 1.5 m specimen, the velocities to 1e-9 of
+        // the 5.6 m/s the fastest sphere reaches. Measured: 1.7e-13 m and 4.8e-11 m/s (YADE),
+        // 3.4e-14 m and 1.3e-11 m/s (LIGGGHTS, to 0.115 s), through the friction change at
+        // 0.1 s.
+        let (dx, dv) = frame_gap(&core, &frames, until);
+        eprintln!("staged: crossdem@{engine} vs {engine}: |Δx| ≤ {dx:e} m, |Δv| ≤ {dv:e} m/s");
+        assert!(dx <= 1.5e-9, "{engine}: positions differ by {dx:e} m");
+        assert!(dv <= 5.6e-9, "{engine}: velocities differ by {dv:e} m/s");
+    }
+}
+
+/// Only the core writes a packing; the analytic solution has no particles to show.
+#[test]
+fn vtk_and_packings_are_refused_where_nothing_writes_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    short_stack(d);
+    let run = |args: &[&str]| {
+        let out = Command::new(env!("CARGO_BIN_EXE_crossdem"))
+            .args(args)
+            .current_dir(d)
+            .output()
+            .unwrap();
+        assert!(!out.status.success(), "{args:?} must be refused");
+        String::from_utf8_lossy(&out.stderr).to_string()
+    };
+    let e = run(&["run", "analytic:s9.toml", "--vtk", "v"]);
+    assert!(e.contains("--vtk") && e.contains("analytic"), "{e}");
+    let e = run(&[
+        "run",
+        "s9.toml",
+        "--engine",
+        "yade",
+        "--write-packing",
+        "p.csv",
+    ]);
+    assert!(e.contains("--write-packing") && e.contains("yade"), "{e}");
 }

@@ -223,7 +223,8 @@ struct RunArgs {
     #[arg(long, value_name = "FILE")]
     write_packing: Option<PathBuf>,
     /// Write every trace row's particles as ParaView files into DIR (VTK XML PolyData,
-    /// DIR/<engine>_NNNNNN.vtp, and the time collection DIR/<engine>.pvd).
+    /// DIR/<engine>_NNNNNN.vtp, and the time collection DIR/<engine>.pvd); for YADE and
+    /// LIGGGHTS from their own per-particle dumps, so two engines' runs sit side by side.
     #[arg(long, value_name = "DIR")]
     vtk: Option<PathBuf>,
     #[command(flatten)]

@@ -328,10 +328,11 @@ pub const PARTICLE_VALUES: usize = 11;
 /// trace's steps, no more, no fewer), in each block exactly one entry per sphere of the scene,
 /// every value finite and every radius positive. `blocks` holds per step the entries as the
 /// engine wrote them, the first value the scene's sphere index; `rows` the trace's (step,
-/// time). Anything else is a cut or garbled file and an error naming `path`.
+/// time). Anything else is a cut or garbled file and an error naming `path`. Each block is
+/// dropped as its frame is made: a 6,750-sphere specimen's blocks are hundreds of MB.
 pub fn particle_frames(
     path: &Path,
-    blocks: &std::collections::BTreeMap<u64, Vec<Vec<f64>>>,
+    mut blocks: std::collections::BTreeMap<u64, Vec<Vec<f64>>>,
     spheres: usize,
     rows: &[(u64, f64)],
 ) -> std::result::Result<Vec<ParticleFrame>, String> {
@@ -344,7 +345,7 @@ pub fn particle_frames(
     }
     let mut frames = Vec::with_capacity(rows.len());
     for &(step, time) in rows {
-        let Some(block) = blocks.get(&step) else {
+        let Some(block) = blocks.remove(&step) else {
             return Err(format!(
                 "{file}: no block for step {step}, which the trace has (a cut file)"
             ));
@@ -356,7 +357,7 @@ pub fn particle_frames(
             ));
         }
         let mut seen = vec![None; spheres];
-        for e in block {
+        for e in &block {
             if e.len() != PARTICLE_VALUES {
                 return Err(format!(
                     "{file}: step {step}: an entry of {} values, not {PARTICLE_VALUES}",

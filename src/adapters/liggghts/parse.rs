@@ -362,7 +362,7 @@ pub fn read_particles(
     for e in blocks.values_mut().flatten() {
         e[0] -= 1.0;
     }
-    crate::adapters::particle_frames(path, &blocks, setup.spheres.len(), rows)
+    crate::adapters::particle_frames(path, blocks, setup.spheres.len(), rows)
 }
 
 /// Every contact of every step `steps` lists, from a diff-mode deck's dumps (see

@@ -1866,12 +1866,15 @@ pub fn read_particles(
     setup: &Setup,
     rows: &[(u64, f64)],
 ) -> Result<Vec<super::ParticleFrame>, String> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| format!("{} not written: {e}", path.display()))?;
+    use std::io::BufRead as _;
+    // Line by line: a 6,750-sphere specimen's file is about a GB.
+    let file =
+        std::fs::File::open(path).map_err(|e| format!("{} not written: {e}", path.display()))?;
     let bad = |n: usize, what: &str| format!("{}: line {}: {what}", path.display(), n + 1);
     let mut blocks = std::collections::BTreeMap::new();
     let mut open: Option<(u64, Vec<Vec<f64>>)> = None;
-    for (n, line) in text.lines().enumerate() {
+    for (n, line) in std::io::BufReader::new(file).lines().enumerate() {
+        let line = line.map_err(|e| bad(n, &e.to_string()))?;
         let v: Vec<&str> = line.split(',').collect();
         let step: u64 = v[0]
             .parse()
@@ -1920,7 +1923,7 @@ pub fn read_particles(
             path.display()
         ));
     }
-    super::particle_frames(path, &blocks, setup.spheres.len(), rows)
+    super::particle_frames(path, blocks, setup.spheres.len(), rows)
 }
 
 #[cfg(test)]

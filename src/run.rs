@@ -350,7 +350,7 @@ fn write_engine_frames(
     let materials: Vec<usize> = setup.spheres.iter().map(|s| s.material).collect();
     let mut w = crate::vtk::Writer::new(dir, stem)?;
     for f in frames {
-        w.frame(&crate::vtk::Frame {
+        w.frame_deferred(&crate::vtk::Frame {
             time: f.time,
             position: &f.position,
             radius: &f.radius,
@@ -360,7 +360,7 @@ fn write_engine_frames(
             material: &materials,
         })?;
     }
-    Ok(())
+    w.finish()
 }
 
 /// Writes the world's state as a crossdem packing, whole or not at all.

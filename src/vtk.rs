@@ -55,10 +55,25 @@ impl Writer {
         })
     }
 
+    /// Writes a frame of a running run and the collection with it, so that a run that stops
+    /// leaves a collection of the frames it finished.
     pub fn frame(&mut self, f: &Frame) -> Result<()> {
+        self.frame_deferred(f)?;
+        self.finish()
+    }
+
+    /// Writes a frame's file only; [`Writer::finish`] writes the collection. For frames of a run
+    /// that is over (an engine's): rewriting the collection after each of n frames writes
+    /// n²/2 entries, 3·10⁹ for the 80,000 rows of `drop-damped`.
+    pub fn frame_deferred(&mut self, f: &Frame) -> Result<()> {
         let name = format!("{}_{:06}.vtp", self.stem, self.frames.len());
         write_atomic(&self.dir.join(&name), &polydata(f))?;
         self.frames.push((f.time, name));
+        Ok(())
+    }
+
+    /// Writes the collection of every frame written so far.
+    pub fn finish(&self) -> Result<()> {
         write_atomic(
             &self.dir.join(format!("{}.pvd", self.stem)),
             &collection(&self.frames),

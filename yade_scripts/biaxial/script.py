@@ -70,15 +70,15 @@ MATERIALS = [  # in the scene's order: packing.csv and PLANES give the index
 FIXED = []  # spheres held in place (dynamic = False)
 PLANE_KIND = 'wall'
 PLANES = [  # name, material index, axis, side the spheres live on, position
-    ('left', 1, 0, 1, real('0.0')),
-    ('right', 1, 0, -1, real('7.5')),
-    ('front', 1, 1, 1, real('0.0')),
-    ('back', 1, 1, -1, real('7.5')),
-    ('bottom', 1, 2, 1, real('0.0')),
-    ('top', 1, 2, -1, real('15.0')),
+    ('left', 1, 0, 1, real('1.434')),
+    ('right', 1, 0, -1, real('6.812')),
+    ('front', 1, 1, 1, real('1.429')),
+    ('back', 1, 1, -1, real('6.819')),
+    ('bottom', 1, 2, 1, real('1.609')),
+    ('top', 1, 2, -1, real('14.885')),
 ]
-CENTRE = (real('3.75'), real('3.75'), real('7.5'))
-BOX_HALF = real('32.0')
+CENTRE = (real('3.406'), real('3.4095'), real('7.4425'))
+BOX_HALF = real('31.77')
 TRACK = [  # sphere index, fields
 ]
 HAS_DAMPING = True
@@ -122,7 +122,7 @@ GAIN = real('0.5')
 VMAX = real('1.0')
 SOLID = real('236.94414850721307')  # Σ 4/3·π·r³, m³
 STAGES = [
-    dict(name='consolidation', controls={0: ('stress', real('100000.0')), 1: ('stress', real('100000.0')), 4: ('stress', real('100000.0')), 5: ('stress', real('100000.0'))}, origin=False, tol=real('0.01'), speed=real('0.01'), strain=None, max_steps=100000),
+    dict(name='consolidation', controls={0: ('stress', real('100000.0')), 1: ('stress', real('100000.0')), 2: ('stress', real('100000.0')), 3: ('stress', real('100000.0')), 4: ('stress', real('100000.0')), 5: ('stress', real('100000.0'))}, origin=False, tol=real('0.01'), speed=real('0.001'), strain=None, max_steps=100000),
     dict(name='compression', controls={0: ('stress', real('100000.0')), 1: ('stress', real('100000.0')), 4: ('velocity', real('0.075')), 5: ('velocity', real('0.075'))}, origin=True, tol=None, speed=None, strain=real('0.15'), max_steps=300000),
 ]
 SPECIMEN_COLUMNS = ['sigma_xx', 'sigma_yy', 'sigma_zz', 'stress_ratio', 'eps11', 'box_x', 'box_y', 'box_z', 'void_ratio', 'mean_speed', 'coordination', 'stage', 'e_kin_trans', 'e_kin_rot']

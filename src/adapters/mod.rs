@@ -320,6 +320,20 @@ pub struct ParticleFrame {
     pub spin: Vec<nalgebra::Vector3<f64>>,
 }
 
+/// The numbers of one line of an engine's output, each parsed and finite, or what the first
+/// bad cell is: every text reader of engine output checks its numbers this one way, and
+/// prefixes the file and line.
+pub fn finite_cells(cells: &[&str]) -> std::result::Result<Vec<f64>, String> {
+    cells
+        .iter()
+        .map(|c| match c.parse::<f64>() {
+            Ok(y) if y.is_finite() => Ok(y),
+            Ok(_) => Err(format!("`{c}` is not finite")),
+            Err(_) => Err(format!("`{c}` is not a number")),
+        })
+        .collect()
+}
+
 /// Values per sphere of an engine's per-particle output: the scene's sphere index, radius,
 /// position, velocity, spin.
 pub const PARTICLE_VALUES: usize = 11;

@@ -335,14 +335,7 @@ pub fn read_dump(path: &Path, fields: usize) -> Result<DumpBlocks, String> {
                     ),
                 ));
             }
-            let row = v
-                .iter()
-                .map(|x| match x.parse::<f64>() {
-                    Ok(y) if y.is_finite() => Ok(y),
-                    Ok(_) => Err(bad(n, &format!("`{x}` is not finite"))),
-                    Err(_) => Err(bad(n, &format!("`{x}` is not a number"))),
-                })
-                .collect::<Result<Vec<f64>, String>>()?;
+            let row = crate::adapters::finite_cells(&v).map_err(|w| bad(n, &w))?;
             block.push(row);
         }
         out.insert(step, block);

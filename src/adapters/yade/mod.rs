@@ -1798,14 +1798,7 @@ pub fn read_contacts(path: &Path, setup: &Setup, rows: usize) -> Result<ContactL
                 &format!("{} fields, not {fields} (a cut line)", v.len()),
             ));
         }
-        let x = v[3..]
-            .iter()
-            .map(|c| match c.parse::<f64>() {
-                Ok(y) if y.is_finite() => Ok(y),
-                Ok(_) => Err(bad(n, &format!("`{c}` is not finite"))),
-                Err(_) => Err(bad(n, &format!("`{c}` is not a number"))),
-            })
-            .collect::<Result<Vec<f64>, String>>()?;
+        let x = super::finite_cells(&v[3..]).map_err(|w| bad(n, &w))?;
         // YADE applies normalForce + shearForce to id2 and their opposite to id1.
         let (key, sign) = match (body(n, v[1])?, body(n, v[2])?) {
             (End::Sphere(a), End::Sphere(b)) => (
@@ -1907,14 +1900,7 @@ pub fn read_particles(
                 ),
             ));
         }
-        let x = v[1..]
-            .iter()
-            .map(|c| match c.parse::<f64>() {
-                Ok(y) if y.is_finite() => Ok(y),
-                Ok(_) => Err(bad(n, &format!("`{c}` is not finite"))),
-                Err(_) => Err(bad(n, &format!("`{c}` is not a number"))),
-            })
-            .collect::<Result<Vec<f64>, String>>()?;
+        let x = super::finite_cells(&v[1..]).map_err(|w| bad(n, &w))?;
         open.as_mut().expect("a row is open").1.push(x);
     }
     if let Some((s, _)) = open {

@@ -7,7 +7,6 @@
 //! listed, its bytes are the listed sha256, and its preparation scene is the listed sha256. That
 //! the dynamics reproduce the bytes was checked when each row was written (the README says how).
 
-use sha2::{Digest, Sha256};
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -17,10 +16,7 @@ fn root() -> &'static Path {
 
 fn sha256_of(path: &Path) -> String {
     let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    Sha256::digest(&bytes)
-        .iter()
-        .map(|b| format!("{b:02x}"))
-        .collect()
+    crossdem::adapters::process::sha256_hex(&bytes)
 }
 
 /// The provenance table's rows: packing file → (preparation scene, its sha256, packing sha256).

@@ -21,6 +21,34 @@ pub fn evaluate(
     if p.law == PairLaw::Hertz {
         return super::hertz::evaluate(g, k, p, h, ctx);
     }
+    // The slots a contact has, as constants, for the shapes most scenes run: each is the
+    // general law below with the branches it would skip at run time removed at compile time,
+    // so that the loop does not carry (nor keep registers for) the absent slots' code. The
+    // same operations run in the same order either way, so the results are the same bits.
+    let undamped_tangential = matches!(p.tangential, Some(t) if t.cs == 0.0);
+    match (p.cn.is_some(), p.tangential.is_some(), p.rolling.is_some()) {
+        (false, false, false) => linear::<false, false, false, false>(g, k, p, h, ctx),
+        (false, true, false) if undamped_tangential => {
+            linear::<false, true, false, false>(g, k, p, h, ctx)
+        }
+        (true, true, false) if undamped_tangential => {
+            linear::<true, true, false, false>(g, k, p, h, ctx)
+        }
+        _ => linear::<true, true, true, true>(g, k, p, h, ctx),
+    }
+}
+
+/// The linear law. Each constant says whether the contact may have that part (the normal
+/// dashpot, the tangential slot, the rolling slot, the tangential dashpot); where it may, the
+/// contact's parameters decide, as they do with all four true.
+#[inline(always)]
+fn linear<const CN: bool, const TANGENTIAL: bool, const ROLLING: bool, const CS: bool>(
+    g: &Geometry,
+    k: &Kinematics,
+    p: &PairParams,
+    h: &mut History,
+    ctx: &StepContext,
+) -> Response {
     let n = g.n;
     let n_prev = h.n_prev;
     let mut energy = ContactEnergy::default();
@@ -37,14 +65,15 @@ pub fn evaluate(
     let v_prev = previous_point_velocity(h, g, k);
     let delta_dot_prev = -v_prev.dot(&h.n_prev);
     let mut fn_ = f_el;
-    if let Some(cn) = p.cn {
+    let cn = if CN { p.cn } else { None };
+    if let Some(cn) = cn {
         fn_ += cn * -k.v_damp.dot(&n);
     }
     // Without a dashpot f_el > 0 whenever the contact exists, so only damped contacts clamp.
     if p.no_tension && fn_ < 0.0 {
         fn_ = 0.0;
     }
-    if p.cn.is_some() {
+    if cn.is_some() {
         let diss = fn_ - f_el;
         // The single-rate trapezoid plus the old end's correction, which is exactly zero when
         // the normal did not turn (a plane), so those contacts book the same bits as before.
@@ -54,7 +83,7 @@ pub fn evaluate(
     }
     // The contact-gain guard judges damped contacts only (an undamped one's net work is the
     // integrator's O(dt²) error, which the energy guard watches), so only they pay for it.
-    if p.cn.is_some() {
+    if cn.is_some() {
         let w = 0.5 * (h.fn_prev + fn_) * delta_dot * ctx.work_dt
             + 0.5 * h.fn_prev * (delta_dot_prev - delta_dot) * ctx.work_dt;
         h.work += w;
@@ -67,14 +96,15 @@ pub fn evaluate(
     let mut torque_b = V3::zeros();
 
     // Tangential spring, dashpot and Coulomb slider.
-    if let (Some(t), Some(th)) = (p.tangential, h.tangential.as_mut()) {
+    let tangential = if TANGENTIAL { p.tangential } else { None };
+    if let (Some(t), Some(th)) = (tangential, h.tangential.as_mut()) {
         follow_normal(th, n_prev, n, k, ctx);
         let vt = k.v_rel - n * k.v_rel.dot(&n);
         if ctx.update_history {
             th.s += vt * ctx.dt;
         }
         // Without a tangential dashpot (most scenes) its terms are zero: skip them.
-        let damped = t.cs != 0.0;
+        let damped = CS && t.cs != 0.0;
         let mut dash = if damped {
             -t.cs * (k.v_damp - n * k.v_damp.dot(&n))
         } else {
@@ -108,7 +138,8 @@ pub fn evaluate(
     }
 
     // Rolling spring and slider (Iwashita–Oda), acting on the relative rolling of a on b.
-    if let (Some(r), Some(rh)) = (p.rolling, h.rolling.as_mut()) {
+    let rolling = if ROLLING { p.rolling } else { None };
+    if let (Some(r), Some(rh)) = (rolling, h.rolling.as_mut()) {
         if ctx.rolling_history == RollingHistory::AsTangential {
             follow_normal(rh, n_prev, n, k, ctx);
         }
@@ -192,6 +223,85 @@ mod tests {
     use super::*;
     use crate::contact::Tangential;
     use crate::scene::{HistoryUpdate, MindlinSpring};
+
+    /// Every shape the dispatch specialises gives the general law's bits: the same contact, the
+    /// same kinematics, 40 evaluations each (sticking, then sliding as the tangential
+    /// displacement grows; the normal turning and the overlap changing every step), under both
+    /// history conventions.
+    #[test]
+    fn specialised_shapes_are_the_general_law_bit_for_bit() {
+        let tangential = Some(Tangential {
+            ks: 2.5e6,
+            cs: 0.0,
+            mu: 0.4,
+        });
+        let shapes = [(None, None), (None, tangential), (Some(3.0e2), tangential)];
+        for history in [HistoryUpdate::Project, HistoryUpdate::Rotate] {
+            for (cn, tangential) in shapes {
+                let p = PairParams {
+                    law: crate::contact::PairLaw::Linear,
+                    kn: 1e7,
+                    cn,
+                    no_tension: true,
+                    tangential,
+                    rolling: None,
+                };
+                let ctx = StepContext {
+                    dt: 1e-5,
+                    work_dt: 1e-5,
+                    update_history: true,
+                    history,
+                    rolling_history: RollingHistory::AsTangential,
+                    mindlin: MindlinSpring::Total,
+                };
+                let (mut h_fast, mut h_general) =
+                    (History::new(&p, V3::x()), History::new(&p, V3::x()));
+                let mut slid = false;
+                for step in 0..40 {
+                    let s = step as f64;
+                    let theta = 1e-3 * s;
+                    let delta = 1e-3 * (1.0 + 0.1 * (0.3 * s).sin());
+                    let g = Geometry {
+                        n: V3::new(theta.cos(), theta.sin(), 0.01 * theta),
+                        delta,
+                        arm_a: 0.5 - 0.5 * delta,
+                        arm_b: 0.4 - 0.5 * delta,
+                    };
+                    let v_rel = V3::new(-0.2, 3.0 + 0.5 * s, -0.1);
+                    let k = Kinematics {
+                        v_rel,
+                        w_a: V3::new(0.1, -0.7, 0.2),
+                        w_b: V3::new(-0.3, 0.2, 1.1),
+                        w_roll: V3::new(0.4, -0.9, -0.9),
+                        v_damp: v_rel,
+                    };
+                    let fast = evaluate(&g, &k, &p, &mut h_fast, &ctx);
+                    let general =
+                        linear::<true, true, true, true>(&g, &k, &p, &mut h_general, &ctx);
+                    let bits = |r: &Response| {
+                        let e = &r.energy;
+                        [r.force_b, r.torque_a, r.torque_b]
+                            .iter()
+                            .flat_map(|v| v.iter().copied())
+                            .chain([r.fn_, e.el_normal, e.el_tangential, e.el_rolling])
+                            .chain([e.diss_normal, e.diss_tangential_dashpot])
+                            .chain([e.diss_tangential_slip, e.diss_rolling])
+                            .map(f64::to_bits)
+                            .collect::<Vec<_>>()
+                    };
+                    assert_eq!(
+                        bits(&fast),
+                        bits(&general),
+                        "{cn:?} {history:?} step {step}"
+                    );
+                    assert_eq!(h_fast, h_general, "{cn:?} {history:?} step {step}");
+                    let ft = (fast.force_b - g.n * fast.fn_).norm();
+                    slid |= ft > 0.0 && (ft - 0.4 * fast.fn_).abs() <= 1e-9 * ft;
+                }
+                assert_eq!(slid, tangential.is_some(), "{cn:?} {history:?}: slid");
+            }
+        }
+    }
 
     /// One sliding contact, two evaluations, the normal turned by θ between them: the slot's
     /// booked dissipation plus its spring energy change equals minus the work its force and

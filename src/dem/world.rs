@@ -1150,14 +1150,21 @@ impl World {
             return (old, false);
         }
         let mut merged = Vec::with_capacity(old.len() + 16);
-        let mut it = old.into_iter().peekable();
+        // The old contacts are looked at in place (`as_slice`) and each moved once, into
+        // `merged`: a `Peekable` moved every record into its peek slot first, then out of it
+        // (perf: those copies were a quarter of a step on the dense biaxial specimen, whose
+        // contacts change every step).
+        let mut it = old.into_iter();
+        let next_key = |it: &std::vec::IntoIter<Contact>| it.as_slice().first().map(|c| (c.a, c.b));
         for key in keys {
-            while let Some(c) = it.next_if(|c| (c.a, c.b) < key) {
+            while next_key(&it).is_some_and(|k| k < key) {
+                let c = it.next().expect("an old contact was just seen");
                 self.close(&c, wall, ctx, closing, found, ending);
             }
-            match it.next_if(|c| (c.a, c.b) == key) {
-                Some(c) => merged.push(c),
-                None => merged.push(self.new_contact(key, wall, ctx, found)),
+            if next_key(&it) == Some(key) {
+                merged.push(it.next().expect("the old contact was just seen"));
+            } else {
+                merged.push(self.new_contact(key, wall, ctx, found));
             }
         }
         for c in it {

@@ -681,6 +681,23 @@ pub fn sweep_partials(dir: &Path, depth: usize) -> usize {
     n
 }
 
+/// [`sweep_partials`] of `dir` the first time this process writes a file there. A sweep reads
+/// the whole directory, so sweeping before every file made writing n files into one directory
+/// (a run's ParaView frames) cost n²/2 directory entries read: 17,000 frames of `drop-damped`
+/// took 2 minutes. Partials that a run dying meanwhile leaves are the next process's to sweep.
+fn sweep_once(dir: &Path) {
+    static SWEPT: Mutex<Option<std::collections::HashSet<PathBuf>>> = Mutex::new(None);
+    let key = dir.canonicalize().unwrap_or_else(|_| dir.to_path_buf());
+    let first = SWEPT
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .get_or_insert_with(Default::default)
+        .insert(key);
+    if first {
+        sweep_partials(dir, 0);
+    }
+}
+
 /// A file being written under its partial name beside `target`, renamed onto it by
 /// [`PartialFile::commit`] and removed if dropped uncommitted (or on a signal).
 pub struct PartialFile {
@@ -694,7 +711,7 @@ impl PartialFile {
     pub fn create(target: &Path) -> Result<PartialFile> {
         let dir = parent_of(target);
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-        sweep_partials(dir, 0);
+        sweep_once(dir);
         let partial = partial_path(target);
         let (file, reg) = Registration::with(|| {
             let f = std::fs::OpenOptions::new()

@@ -350,7 +350,7 @@ fn write_engine_frames(
     let materials: Vec<usize> = setup.spheres.iter().map(|s| s.material).collect();
     let mut w = crate::vtk::Writer::new(dir, stem)?;
     for f in frames {
-        w.frame_deferred(&crate::vtk::Frame {
+        w.frame(&crate::vtk::Frame {
             time: f.time,
             position: &f.position,
             radius: &f.radius,
@@ -501,6 +501,9 @@ pub fn run_core_with(
         }
         pb.finish_and_clear();
         let wall = start.elapsed().as_secs_f64();
+        if let Some(v) = vtk.as_mut() {
+            v.finish()?;
+        }
         if let Some(p) = &extras.packing {
             write_packing(p, setup, &w)?;
         }

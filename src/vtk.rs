@@ -4,13 +4,14 @@
 //! ASCII, every number in shortest round-trip form: ParaView reads it as it reads binary, a
 //! reader of our own (the tests) needs no base64 or compression, and a row of a small scene
 //! stays diffable. Each file is written whole or not at all (`trace::write_atomic`), and the
-//! collection is rewritten after each frame, so a run that stops leaves a collection of the
-//! frames it finished, never a half-written one.
+//! collection is rewritten at most once a second and when the writer is done, so a run that
+//! stops leaves a collection of the frames it finished, never a half-written one.
 
 use crate::error::{Error, Result};
 use nalgebra::Vector3;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
 /// Bytes a frame takes per sphere, at most: thirteen shortest-round-trip numbers of up to 24
 /// characters and three integers, each on its own indented line.
@@ -39,49 +40,93 @@ pub struct Writer {
     dir: PathBuf,
     stem: String,
     frames: Vec<(f64, String)>,
+    /// When the collection was last written, and whether frames came after it.
+    written_at: Option<Instant>,
+    pending: bool,
 }
 
+/// Least time between two writes of the collection during a run: each write holds every frame
+/// so far, so writing it after each of n frames writes n²/2 entries (3·10⁹ for the 80,000 rows
+/// of `drop-damped`); once a second bounds that by the run's seconds times n, and a run that
+/// a signal stops loses at most its last second of frames from the collection (never the
+/// frame files, nor the collection's integrity: each write is whole).
+const COLLECTION_INTERVAL: Duration = Duration::from_secs(1);
+
 impl Writer {
-    /// `stem` names the collection (`DIR/<stem>.pvd`) and prefixes its frames.
+    /// `stem` names the collection (`DIR/<stem>.pvd`) and prefixes its frames. Frames of an
+    /// earlier run of the same stem in `DIR` (`<stem>_NNNNNN.vtp`, the names this writer
+    /// gives) are removed first, so that a shorter run leaves none of the longer one's frames
+    /// beside its own; nothing else in `DIR` is touched.
     pub fn new(dir: &Path, stem: &str) -> Result<Writer> {
-        std::fs::create_dir_all(dir).map_err(|source| Error::Io {
+        let io = |source| Error::Io {
             path: dir.to_path_buf(),
             source,
-        })?;
+        };
+        std::fs::create_dir_all(dir).map_err(io)?;
+        for entry in std::fs::read_dir(dir).map_err(io)? {
+            let path = entry.map_err(io)?.path();
+            let ours = path
+                .file_name()
+                .and_then(|n| n.to_str())
+                .and_then(|n| {
+                    n.strip_prefix(stem)?
+                        .strip_prefix('_')?
+                        .strip_suffix(".vtp")
+                })
+                .is_some_and(|k| k.len() >= 6 && k.bytes().all(|c| c.is_ascii_digit()));
+            if ours {
+                std::fs::remove_file(&path).map_err(|source| Error::Io { path, source })?;
+            }
+        }
         Ok(Writer {
             dir: dir.to_path_buf(),
             stem: stem.to_string(),
             frames: Vec::new(),
+            written_at: None,
+            pending: false,
         })
     }
 
-    /// Writes a frame of a running run and the collection with it, so that a run that stops
-    /// leaves a collection of the frames it finished.
+    /// Writes a frame's file, and the collection of every frame so far when it was last
+    /// written [`COLLECTION_INTERVAL`] ago or never; [`Writer::finish`] (or dropping the
+    /// writer) writes the rest.
     pub fn frame(&mut self, f: &Frame) -> Result<()> {
-        self.frame_deferred(f)?;
-        self.finish()
-    }
-
-    /// Writes a frame's file only; [`Writer::finish`] writes the collection. For frames of a run
-    /// that is over (an engine's): rewriting the collection after each of n frames writes
-    /// n²/2 entries, 3·10⁹ for the 80,000 rows of `drop-damped`.
-    pub fn frame_deferred(&mut self, f: &Frame) -> Result<()> {
         let name = format!("{}_{:06}.vtp", self.stem, self.frames.len());
         write_atomic(&self.dir.join(&name), &polydata(f))?;
         self.frames.push((f.time, name));
+        self.pending = true;
+        if self
+            .written_at
+            .is_none_or(|t| t.elapsed() >= COLLECTION_INTERVAL)
+        {
+            self.finish()?;
+        }
         Ok(())
     }
 
     /// Writes the collection of every frame written so far.
-    pub fn finish(&self) -> Result<()> {
+    pub fn finish(&mut self) -> Result<()> {
         write_atomic(
             &self.dir.join(format!("{}.pvd", self.stem)),
             &collection(&self.frames),
-        )
+        )?;
+        self.written_at = Some(Instant::now());
+        self.pending = false;
+        Ok(())
     }
 
     pub fn frames(&self) -> usize {
         self.frames.len()
+    }
+}
+
+/// A run that ends by an error (a guard's stop, a failed write) still leaves the collection of
+/// the frames it wrote.
+impl Drop for Writer {
+    fn drop(&mut self) {
+        if self.pending {
+            let _ = self.finish();
+        }
     }
 }
 
@@ -166,4 +211,66 @@ fn collection(frames: &[(f64, String)]) -> String {
     }
     s.push_str("  </Collection>\n</VTKFile>\n");
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn frame(t: f64) -> (f64, Vec<Vector3<f64>>) {
+        (t, vec![Vector3::new(t, 0.0, 0.0)])
+    }
+
+    /// A new writer removes its stem's frames of an earlier run and nothing else; a writer
+    /// dropped without `finish` (a run ended by an error) leaves the collection of every frame
+    /// it wrote, even when the last write of the collection was under a second ago.
+    #[test]
+    fn a_run_replaces_its_own_old_frames_and_its_collection_holds_every_frame() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        let old: Vec<String> = (0..10).map(|k| format!("crossdem_{k:06}.vtp")).collect();
+        let others = [
+            "yade_000000.vtp",
+            "notes.txt",
+            "crossdem_extra.vtp",
+            "crossdem_1.vtp",
+        ];
+        for name in old.iter().map(String::as_str).chain(others) {
+            std::fs::write(d.join(name), "x").unwrap();
+        }
+        {
+            let mut w = Writer::new(d, "crossdem").unwrap();
+            for name in &old {
+                assert!(!d.join(name).exists(), "{name} left behind");
+            }
+            for name in others {
+                assert!(d.join(name).exists(), "{name} removed");
+            }
+            let (r, m) = ([0.5], [0]);
+            for k in 0..3 {
+                let (t, p) = frame(k as f64);
+                w.frame(&Frame {
+                    time: t,
+                    position: &p,
+                    radius: &r,
+                    velocity: &p,
+                    spin: None,
+                    force: None,
+                    material: &m,
+                })
+                .unwrap();
+            }
+            // The first frame wrote the collection; the next two came within the second.
+        }
+        let pvd = std::fs::read_to_string(d.join("crossdem.pvd")).unwrap();
+        assert_eq!(pvd.matches("<DataSet").count(), 3, "{pvd}");
+        for k in 0..3 {
+            assert!(
+                pvd.contains(&format!("file=\"crossdem_{k:06}.vtp\"")),
+                "{pvd}"
+            );
+            assert!(d.join(format!("crossdem_{k:06}.vtp")).exists());
+        }
+        assert!(!d.join("crossdem_000003.vtp").exists());
+    }
 }

@@ -1152,13 +1152,25 @@ fn check_ensemble(c: &Checker, f: &SceneFile) -> Result<(), SceneError> {
     for (i, m) in en.members.iter().enumerate() {
         c.name(&format!("ensemble.members[{i}]"), m)?;
     }
-    if en.members.len() < 3 || !en.members.contains(&f.name) {
+    // Two faults, two messages: "got 3" beside a list of three read as a contradiction when
+    // the fault was the missing name.
+    if en.members.len() < 3 {
         return Err(c.err(
             "ensemble.members",
             format!(
-                "an ensemble needs at least 3 member cases, this one ({}) among them; got {}",
+                "an ensemble needs at least 3 member cases (this one, {}, among them); got {}",
                 shown(&f.name),
                 en.members.len()
+            ),
+        ));
+    }
+    if !en.members.contains(&f.name) {
+        return Err(c.err(
+            "ensemble.members",
+            format!(
+                "the members must include this scene's own name {}; got {}",
+                shown(&f.name),
+                listed(en.members.iter().map(String::as_str))
             ),
         ));
     }

@@ -25,15 +25,16 @@ pub fn evaluate(
     // general law below with the branches it would skip at run time removed at compile time,
     // so that the loop does not carry (nor keep registers for) the absent slots' code. The
     // same operations run in the same order either way, so the results are the same bits.
-    let undamped_tangential = matches!(p.tangential, Some(t) if t.cs == 0.0);
-    match (p.cn.is_some(), p.tangential.is_some(), p.rolling.is_some()) {
-        (false, false, false) => linear::<false, false, false, false>(g, k, p, h, ctx),
-        (false, true, false) if undamped_tangential => {
-            linear::<false, true, false, false>(g, k, p, h, ctx)
-        }
-        (true, true, false) if undamped_tangential => {
-            linear::<true, true, false, false>(g, k, p, h, ctx)
-        }
+    // (normal dashpot, tangential slot without its dashpot, rolling slot)
+    let undamped = |t: crate::contact::Tangential| t.cs == 0.0;
+    match (
+        p.cn.is_some(),
+        p.tangential.map(undamped),
+        p.rolling.is_some(),
+    ) {
+        (false, None, false) => linear::<false, false, false, false>(g, k, p, h, ctx),
+        (false, Some(true), false) => linear::<false, true, false, false>(g, k, p, h, ctx),
+        (true, Some(true), false) => linear::<true, true, false, false>(g, k, p, h, ctx),
         _ => linear::<true, true, true, true>(g, k, p, h, ctx),
     }
 }

@@ -324,6 +324,23 @@ fn interrupt_live(engine: &str, extra: &[&str], sig: i32, label: &str, engine_pr
     let (_, workdir) = engine_of(pid, &format!("{engine}-lifecycle-grid"), engine_procs);
     // Let the engine get into its run loop.
     std::thread::sleep(Duration::from_millis(500));
+    if engine == "liggghts" {
+        // Open MPI's session directory, which it never removes by itself, is in the work
+        // directory (the engine's TMPDIR), so it goes with it.
+        let tmp = workdir.join(crossdem::adapters::process::ENGINE_TMP);
+        let names: Vec<String> = std::fs::read_dir(&tmp)
+            .map(|d| {
+                d.flatten()
+                    .map(|e| e.file_name().to_string_lossy().into_owned())
+                    .collect()
+            })
+            .unwrap_or_default();
+        assert!(
+            names.iter().any(|n| n.starts_with("ompi.")),
+            "{label}: no Open MPI session directory in {}: {names:?}",
+            tmp.display()
+        );
+    }
     // Everything crossdem started by now, in the work directory or not (a LIGGGHTS outside
     // mpirun starts an `orted` of its own).
     let snapshot = all_procs();

@@ -19,6 +19,9 @@ pub const TAIL_BYTES: u64 = 64 * 1024;
 /// The capture of the engine's stdout in its work directory.
 pub const STDOUT_FILE: &str = "stdout.txt";
 
+/// The engine's temporary directory (its `TMPDIR`), inside its work directory.
+pub const ENGINE_TMP: &str = "tmp";
+
 /// The longest line [`first_line_starting`] keeps.
 const MAX_LINE: usize = 4096;
 
@@ -210,6 +213,20 @@ pub fn run_watched(
         stdout: String::new(),
         stderr: String::new(),
     })?;
+    // The engine's own temporary files go into its work directory, which the lifecycle
+    // removes however the run ends. Left to themselves they stay for good: every LIGGGHTS run
+    // without mpirun leaves an Open MPI session directory (about 1 MB, `/tmp/ompi.<host>.<uid>/
+    // pid.N`); 5.3 GB had piled up after a few days of CI. Measured with Open MPI 4.1.4 and
+    // PMIx 4.2: one process and `mpirun -np 2` run with a `TMPDIR` 208 bytes long, so a
+    // socket path's length limit is not in the way. (YADE 2023.02a ignores `TMPDIR`: its
+    // empty `/tmp/yade-XXXXXX` is a fixed template in libyade, removed only by
+    // `O.exitNoBacktrace()`, which the generated scripts do not call.)
+    let tmp = inv.dir.join(ENGINE_TMP);
+    std::fs::create_dir_all(&tmp).map_err(|e| Failed {
+        failure: Failure::Missing(format!("cannot create {}: {e}", tmp.display())),
+        stdout: String::new(),
+        stderr: String::new(),
+    })?;
     let start = Instant::now();
     let mut cmd = Command::new(&inv.program);
     cmd.args(&inv.args)
@@ -217,7 +234,8 @@ pub fn run_watched(
         .stdin(Stdio::null())
         .stdout(out)
         .stderr(err)
-        .process_group(0);
+        .process_group(0)
+        .env("TMPDIR", &tmp);
     for (k, v) in &inv.env {
         cmd.env(k, v);
     }
@@ -297,6 +315,22 @@ pub fn sha256_hex(bytes: &[u8]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_engine_keeps_its_temporary_files_in_its_work_directory() {
+        let dir = tempfile::tempdir().unwrap();
+        let inv = Invocation {
+            program: "/bin/sh".into(),
+            args: vec!["-c".into(), "mktemp -d".into()],
+            env: vec![],
+            dir: dir.path().to_path_buf(),
+            timeout: Duration::from_secs(20),
+        };
+        let done = run(&inv).unwrap();
+        let made = std::path::PathBuf::from(done.stdout.trim());
+        assert!(made.starts_with(dir.path().join(ENGINE_TMP)), "{made:?}");
+        assert!(made.is_dir());
+    }
 
     #[test]
     fn only_the_tail_of_a_big_capture_is_read() {

@@ -4,8 +4,11 @@
 //!
 //! Each engine's time is its whole process (start-up, reading the packing, the generated
 //! script's per-step servo and stage logic included), which is what a user waits for; the
-//! core's is its run, trace writing excluded. A scene with stages runs its first `steps` steps
-//! whatever stage that reaches.
+//! core's is its run, trace writing excluded. Beside it, where the engine reports one, is its
+//! own time in its time-step loops (LIGGGHTS' `Loop time` lines; the core's run, whose
+//! set-up is milliseconds) and the core's ratio to that: the kernels against each other,
+//! without LIGGGHTS' start-up. A scene with stages runs its first `steps` steps whatever stage
+//! that reaches.
 //!
 //! Where a benchmark case has a hand-written plain script or deck (`benches/plain/<case>.py`,
 //! `.in`: what a user writes for the scene, nothing per step), each engine configuration is
@@ -27,6 +30,10 @@ pub struct Row {
     pub workers: usize,
     pub steps: u64,
     pub wall_s: Option<f64>,
+    /// The engine's own time in its time-step loops, where it reports one: the core's run
+    /// (its set-up included, 3 ms on `lattice`), LIGGGHTS' summed `Loop time` lines (which
+    /// leave out its start-up, 0.45 s on `lattice`); none for YADE.
+    pub loop_s: Option<f64>,
     /// Why there is no time (an engine missing or failing).
     pub failure: Option<String>,
     /// An external run's CPU time, user and system, of every process it started (reaped
@@ -118,12 +125,14 @@ pub fn bench(
 ) -> Vec<Row> {
     let mut rows = Vec::new();
     let steps = setup.steps;
-    let row = |engine: &str, workers, plain, cpu, r: Result<(f64, Option<String>)>| match r {
-        Ok((wall, said)) => Row {
+    type Measured = (f64, Option<f64>, Option<String>);
+    let row = |engine: &str, workers, plain, cpu, r: Result<Measured>| match r {
+        Ok((wall, loop_s, said)) => Row {
             engine: engine.into(),
             workers,
             steps,
             wall_s: Some(wall),
+            loop_s,
             failure: None,
             cpu_s: cpu,
             plain,
@@ -134,6 +143,7 @@ pub fn bench(
             workers,
             steps,
             wall_s: None,
+            loop_s: None,
             failure: Some(e.to_string()),
             cpu_s: None,
             plain,
@@ -146,7 +156,8 @@ pub fn bench(
                 threads: Some(workers),
                 ..Default::default()
             };
-            let r = run_core(setup, &opts).map(|(_, s)| (s.run.wall_time_s, None));
+            let r = run_core(setup, &opts)
+                .map(|(_, s)| (s.run.wall_time_s, Some(s.run.wall_time_s), None));
             rows.push(row("crossdem", workers, false, None, r));
         }
     }
@@ -171,7 +182,10 @@ pub fn bench(
                 yade::run(setup, &opts)
             };
             let cpu = cpu.zip(children_cpu()).map(|(a, b)| b - a);
-            let r = run.map(|r| (r.wall.as_secs_f64(), Some(last_row(&r.trace))));
+            let r = run.map(|r| {
+                let looped = r.loop_time.map(|d| d.as_secs_f64());
+                (r.wall.as_secs_f64(), looped, Some(last_row(&r.trace)))
+            });
             rows.push(row(engine, workers, false, cpu, r));
             // Right after the generated run, on the same machine in the same state.
             if let Some((text, _)) = plain.and_then(|p| p.of(engine)) {
@@ -182,7 +196,10 @@ pub fn bench(
                     yade::run_plain(setup, text, &opts)
                 };
                 let cpu = cpu.zip(children_cpu()).map(|(a, b)| b - a);
-                let r = run.map(|r: PlainRun| (r.wall.as_secs_f64(), Some(r.done)));
+                let r = run.map(|r: PlainRun| {
+                    let looped = r.loop_time.map(|d| d.as_secs_f64());
+                    (r.wall.as_secs_f64(), looped, Some(r.done))
+                });
                 rows.push(row(engine, workers, true, cpu, r));
             }
         }
@@ -231,10 +248,11 @@ fn last_row(trace: &crate::trace::Trace) -> String {
 pub fn table(setup: &Setup, rows: &[Row], plain: Option<&Plain>) -> String {
     use std::fmt::Write as _;
     let n = setup.spheres.len();
-    let base = rows
+    let core = rows
         .iter()
-        .find(|r| r.engine == "crossdem" && r.workers == 1)
-        .and_then(|r| r.rate(n));
+        .find(|r| r.engine == "crossdem" && r.workers == 1);
+    let base = core.and_then(|r| r.rate(n));
+    let base_loop = core.and_then(|r| r.loop_s);
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -243,8 +261,14 @@ pub fn table(setup: &Setup, rows: &[Row], plain: Option<&Plain>) -> String {
     );
     let _ = writeln!(
         s,
-        "{:<10} {:>8} {:>10} {:>20} {:>22}",
-        "engine", "workers", "wall [s]", "particle-steps/s", "core (1 thread) / this"
+        "{:<10} {:>8} {:>10} {:>20} {:>22} {:>10} {:>19}",
+        "engine",
+        "workers",
+        "wall [s]",
+        "particle-steps/s",
+        "core (1 thread) / this",
+        "loop [s]",
+        "core / this, loops"
     );
     for r in rows.iter().filter(|r| !r.plain) {
         let unit = if r.engine == "liggghts" {
@@ -255,9 +279,15 @@ pub fn table(setup: &Setup, rows: &[Row], plain: Option<&Plain>) -> String {
         match (r.wall_s, r.rate(n)) {
             (Some(w), Some(rate)) => {
                 let ratio = base.map_or("-".to_string(), |b| format!("{:.2}", b / rate));
+                let (looped, loop_ratio) = match (r.loop_s, base_loop) {
+                    (Some(l), Some(b)) if l > 0.0 => (format!("{l:.2}"), format!("{:.2}", l / b)),
+                    (Some(l), _) => (format!("{l:.2}"), "-".to_string()),
+                    _ => ("-".to_string(), "-".to_string()),
+                };
                 let _ = writeln!(
                     s,
-                    "{:<10} {:>2} {unit:<7} {w:>8.2} {rate:>20.4e} {ratio:>22}",
+                    "{:<10} {:>2} {unit:<7} {w:>8.2} {rate:>20.4e} {ratio:>22} {looped:>10} \
+                     {loop_ratio:>19}",
                     r.engine, r.workers
                 );
             }
@@ -271,6 +301,14 @@ pub fn table(setup: &Setup, rows: &[Row], plain: Option<&Plain>) -> String {
                 );
             }
         }
+    }
+    if rows.iter().any(|r| r.engine != "crossdem" && !r.plain) {
+        let _ = writeln!(
+            s,
+            "(wall: the whole process of an engine, start-up included; the core's run. loop: the \
+             engine's own time in its time-step loops, LIGGGHTS' `Loop time` lines, which leave \
+             out its start-up; YADE reports none)"
+        );
     }
     s.push_str(&overhead(setup, rows, plain));
     s

@@ -99,6 +99,36 @@ fn bench_times_the_plain_scripts_beside_the_generated_ones() {
     assert!(stdout.contains("overhead of the generated files over a plain user script"));
     assert!(stdout.contains("whole process each (start-up, set-up and the run), the same 20 steps"));
     let lines: Vec<&str> = stdout.lines().collect();
+    // The first table: LIGGGHTS' own loop time beside its whole process, read from its log.
+    let table_end = lines
+        .iter()
+        .position(|l| l.starts_with("overhead of the generated files"))
+        .unwrap();
+    for workers in [1, 2] {
+        let lead = format!("liggghts   {workers:>2} ranks  ");
+        if !engines.contains(&"liggghts") {
+            break;
+        }
+        let row = lines[..table_end]
+            .iter()
+            .find(|l| l.starts_with(&lead))
+            .unwrap_or_else(|| panic!("no row `{lead}`"));
+        let cells: Vec<&str> = row[lead.len()..].split_whitespace().collect();
+        let (wall, looped): (f64, f64) = (cells[0].parse().unwrap(), cells[3].parse().unwrap());
+        // Printed to 0.01 s: 20 steps of the loop take less than the start-up alone.
+        assert!(looped >= 0.0 && looped < wall, "{row}");
+        assert!(cells[4] == "-" || cells[4].parse::<f64>().is_ok(), "{row}");
+    }
+    if engines.contains(&"yade") {
+        // YADE reports no loop time of its own.
+        let lead = "yade        1 threads ";
+        let row = lines[..table_end]
+            .iter()
+            .find(|l| l.starts_with(lead))
+            .unwrap_or_else(|| panic!("no row `{lead}`"));
+        let cells: Vec<&str> = row[lead.len()..].split_whitespace().collect();
+        assert_eq!(cells[3..], ["-", "-"], "{row}");
+    }
     for engine in &engines {
         let (file, bound) = match *engine {
             "yade" => ("benches/plain/lattice.py", "1.5"),

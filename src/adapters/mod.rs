@@ -295,6 +295,9 @@ pub struct ExternalRun {
     /// The columns the generated files declare (see [`Generated::columns`]).
     pub columns: Vec<(String, String)>,
     pub wall: Duration,
+    /// The engine's own time in its time-step loops, where it reports one: LIGGGHTS' `Loop
+    /// time` lines ([`liggghts::parse::loop_time`]). YADE reports none.
+    pub loop_time: Option<Duration>,
     pub provenance: Provenance,
     /// The kept work directory, if `keep` was asked.
     pub workdir: Option<PathBuf>,
@@ -458,6 +461,8 @@ pub type ContactLog =
 #[derive(Debug, Clone)]
 pub struct PlainRun {
     pub wall: Duration,
+    /// As [`ExternalRun::loop_time`].
+    pub loop_time: Option<Duration>,
     /// The script's closing line, `done: N steps, …`.
     pub done: String,
 }
@@ -488,6 +493,7 @@ pub(crate) fn plain_result(
     setup: &Setup,
     what: &str,
     done: &process::Finished,
+    loop_time: Option<Duration>,
     work: WorkDir,
 ) -> Result<PlainRun> {
     match plain_done(&done.stdout, setup.steps) {
@@ -495,6 +501,7 @@ pub(crate) fn plain_result(
             work.finish();
             Ok(PlainRun {
                 wall: done.wall,
+                loop_time,
                 done: line,
             })
         }

@@ -5,6 +5,7 @@
 //! MPI starts each rank in a process group of its own). Only the tail of each capture is read
 //! back: an engine may write gigabytes.
 
+use std::ops::ControlFlow;
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -110,22 +111,26 @@ pub fn read_head(p: &Path, max: u64) -> String {
     }
 }
 
-/// The first line of a file that starts with `prefix` once trimmed, read as a stream: a log of
-/// any size is scanned in constant memory (a line is cut at a few KiB).
-pub fn first_line_starting(p: &Path, prefix: &str) -> Option<String> {
+/// Calls `f` on every line of a file, trimmed and lossily decoded, read as a stream: a log
+/// of any size is scanned in constant memory, a line being cut at [`MAX_LINE`] bytes (a line
+/// without end costs no memory). `f` stops the scan by returning `Break`. A read error ends
+/// it too, after the lines before it.
+fn each_line(p: &Path, mut f: impl FnMut(&str) -> ControlFlow<()>) {
     use std::io::{BufRead, BufReader};
-    let mut r = BufReader::with_capacity(64 * 1024, std::fs::File::open(p).ok()?);
-    let mut line: Vec<u8> = Vec::new();
-    let check = |line: &[u8]| {
-        let text = String::from_utf8_lossy(line);
-        let t = text.trim();
-        t.starts_with(prefix).then(|| t.to_string())
+    let Ok(file) = std::fs::File::open(p) else {
+        return;
     };
+    let mut r = BufReader::with_capacity(64 * 1024, file);
+    let mut line: Vec<u8> = Vec::new();
+    let mut call = |line: &[u8]| f(String::from_utf8_lossy(line).trim());
     loop {
         let chunk = match r.fill_buf() {
-            Ok([]) => return check(&line),
+            Ok([]) => {
+                let _ = call(&line);
+                return;
+            }
             Ok(c) => c,
-            Err(_) => return None,
+            Err(_) => return,
         };
         let (used, end) = match chunk.iter().position(|&b| b == b'\n') {
             Some(i) => (i + 1, Some(i)),
@@ -136,57 +141,52 @@ pub fn first_line_starting(p: &Path, prefix: &str) -> Option<String> {
         line.extend_from_slice(&part[..part.len().min(room)]);
         r.consume(used);
         if end.is_some() {
-            if let Some(found) = check(&line) {
-                return Some(found);
+            if call(&line).is_break() {
+                return;
             }
             line.clear();
         }
     }
 }
 
-/// The last `n` lines of a file that start with one of `prefixes` (trimmed, lossily decoded),
-/// read as a stream so that a gigabyte log costs no memory.
+/// The first line of a file that starts with `prefix` once trimmed (see [`each_line`]).
+pub fn first_line_starting(p: &Path, prefix: &str) -> Option<String> {
+    let mut found = None;
+    each_line(p, |t| {
+        if t.starts_with(prefix) {
+            found = Some(t.to_string());
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        }
+    });
+    found
+}
+
+/// Every line of a file that starts with `prefix` once trimmed, in order (see [`each_line`]).
+pub fn lines_starting(p: &Path, prefix: &str) -> Vec<String> {
+    let mut found = Vec::new();
+    each_line(p, |t| {
+        if t.starts_with(prefix) {
+            found.push(t.to_string());
+        }
+        ControlFlow::Continue(())
+    });
+    found
+}
+
+/// The last `n` lines of a file that start with one of `prefixes` (see [`each_line`]).
 pub fn last_lines_starting(p: &Path, prefixes: &[&str], n: usize) -> Vec<String> {
-    use std::io::{BufRead, BufReader};
-    let Ok(f) = std::fs::File::open(p) else {
-        return Vec::new();
-    };
-    let mut r = BufReader::with_capacity(64 * 1024, f);
     let mut kept: std::collections::VecDeque<String> = std::collections::VecDeque::new();
-    let mut line: Vec<u8> = Vec::new();
-    let mut keep = |line: &[u8]| {
-        let text = String::from_utf8_lossy(line);
-        let t = text.trim();
+    each_line(p, |t| {
         if prefixes.iter().any(|p| t.starts_with(p)) {
             kept.push_back(t.to_string());
             if kept.len() > n {
                 kept.pop_front();
             }
         }
-    };
-    // Lines are cut at MAX_LINE bytes, as in `first_line_starting`: a line without end costs
-    // no memory.
-    loop {
-        let chunk = match r.fill_buf() {
-            Ok([]) | Err(_) => {
-                keep(&line);
-                break;
-            }
-            Ok(c) => c,
-        };
-        let (used, end) = match chunk.iter().position(|&b| b == b'\n') {
-            Some(i) => (i + 1, Some(i)),
-            None => (chunk.len(), None),
-        };
-        let part = &chunk[..end.unwrap_or(used)];
-        let room = MAX_LINE.saturating_sub(line.len());
-        line.extend_from_slice(&part[..part.len().min(room)]);
-        r.consume(used);
-        if end.is_some() {
-            keep(&line);
-            line.clear();
-        }
-    }
+        ControlFlow::Continue(())
+    });
     kept.into()
 }
 

@@ -335,7 +335,8 @@ pub fn run_plain(setup: &Setup, deck: &str, opts: &AdapterOptions) -> Result<sup
     let watched = process::run_watched(&inv, super::watch(ENGINE, setup, opts, screen));
     let (done, work) = finished(watched, work, setup)?;
     // Under MPI the screen is rank 0's; the log holds the closing line too.
-    super::plain_result(ENGINE, setup, "plain deck", &done, work)
+    let loop_time = parse::loop_time(&work.path().join(LOG), setup.steps);
+    super::plain_result(ENGINE, setup, "plain deck", &done, loop_time, work)
 }
 
 /// Generates, runs and reads back a scene in LIGGGHTS.
@@ -498,6 +499,7 @@ pub fn run(setup: &Setup, opts: &AdapterOptions) -> Result<ExternalRun> {
         trace,
         columns: generated.columns.clone(),
         wall: done.wall,
+        loop_time: last.and_then(|s| parse::loop_time(&dir.join(LOG), s)),
         provenance,
         workdir: work.finish(),
         guards,

@@ -510,9 +510,60 @@ pub fn read_contacts(
     Ok(log)
 }
 
+/// LIGGGHTS' own time in its time-step loops: the `Loop time of T on P procs for S steps with
+/// A atoms` lines that each `run` writes to the log, summed. It leaves out what the process
+/// spends before (start-up, reading the packing, the first neighbour lists) and after.
+///
+/// `None` unless every such line reads as one (a finite T ≥ 0, a whole S) and their steps add
+/// up to `steps`: a log cut short or a deck that stopped early has no loop time for the run.
+pub fn loop_time(log: &Path, steps: u64) -> Option<std::time::Duration> {
+    let lines = crate::adapters::process::lines_starting(log, "Loop time of ");
+    let mut seconds = 0.0;
+    let mut ran = 0u64;
+    for line in &lines {
+        let w: Vec<&str> = line.split_whitespace().collect();
+        let ok = w.len() >= 10 && w[4] == "on" && w[6] == "procs" && w[7] == "for";
+        let t: f64 = w.get(3).filter(|_| ok)?.parse().ok()?;
+        let s: u64 = w[8].parse().ok()?;
+        if !(t.is_finite() && t >= 0.0) || w[9] != "steps" {
+            return None;
+        }
+        seconds += t;
+        ran = ran.checked_add(s)?;
+    }
+    (!lines.is_empty() && ran == steps).then(|| std::time::Duration::from_secs_f64(seconds))
+}
+
 #[cfg(test)]
 mod tests {
     use super::read_dump;
+
+    #[test]
+    fn the_loop_time_is_the_runs_loop_times_summed_when_they_cover_every_step() {
+        use super::loop_time;
+        let dir = tempfile::tempdir().unwrap();
+        let log = dir.path().join("log.lammps");
+        let text = "run 0\nLoop time of 0.001 on 2 procs for 0 steps with 8 atoms\n\
+                    Step Atoms KinEng\n  Loop time of 3.5 on 2 procs for 4000 steps with 8 \
+                    atoms, finish time Thu Dec 24\nLoop time of 0.5 on 2 procs for 1000 steps \
+                    with 8 atoms\n";
+        std::fs::write(&log, text).unwrap();
+        let t = loop_time(&log, 5000).unwrap().as_secs_f64();
+        assert!((t - 4.001).abs() < 1e-12, "{t}");
+        // Steps that do not add up to the run's, a bad number, a cut line, no line, no log:
+        // no time.
+        assert_eq!(loop_time(&log, 4000), None);
+        for bad in ["nan", "-1", "x", "inf"] {
+            let b = text.replace("0.5 on", &format!("{bad} on"));
+            std::fs::write(&log, b).unwrap();
+            assert_eq!(loop_time(&log, 5000), None, "{bad}");
+        }
+        std::fs::write(&log, "Loop time of 0.5 on 2 procs for\n").unwrap();
+        assert_eq!(loop_time(&log, 0), None);
+        std::fs::write(&log, "Step Atoms\n").unwrap();
+        assert_eq!(loop_time(&log, 0), None);
+        assert_eq!(loop_time(&dir.path().join("none"), 0), None);
+    }
 
     fn dump(text: &str) -> Result<super::DumpBlocks, String> {
         let dir = tempfile::tempdir().unwrap();

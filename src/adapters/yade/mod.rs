@@ -1536,7 +1536,7 @@ pub fn run_plain(setup: &Setup, script: &str, opts: &AdapterOptions) -> Result<s
             return Err(run_error(ENGINE, setup, &f, dir.as_deref()));
         }
     };
-    super::plain_result(ENGINE, setup, "plain script", &done, work)
+    super::plain_result(ENGINE, setup, "plain script", &done, None, work)
 }
 
 /// Generates, runs and reads back a scene in YADE.
@@ -1657,6 +1657,7 @@ pub fn run(setup: &Setup, opts: &AdapterOptions) -> Result<ExternalRun> {
                 trace,
                 columns: generated.columns.clone(),
                 wall: done.wall,
+                loop_time: None,
                 provenance,
                 workdir: kept(work),
                 guards,

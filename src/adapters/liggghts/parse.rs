@@ -87,97 +87,46 @@ pub fn read_thermo(path: &Path, ncols: usize, chunked: bool) -> Result<Vec<Vec<f
     Ok(rows)
 }
 
-/// Per dumped step: the number of sphere–sphere contacts with δ > 0 and Σ ½·k_n·δ² over them.
+/// Per dumped step: the number of sphere–sphere contacts with δ > 0 and Σ ½·k_n·δ² over them,
+/// from the pair dump (atom IDs, δ), read whole and finite as [`read_dump`] reads.
 pub fn read_pairs(path: &Path, plan: &Plan) -> Result<HashMap<u64, (usize, f64)>, String> {
-    let f =
-        std::fs::File::open(path).map_err(|e| format!("{} not written: {e}", path.display()))?;
-    let mut lines = std::io::BufReader::new(f).lines().enumerate();
-    let mut out = HashMap::new();
     let natoms = plan.sphere_type.len();
-    let bad = |n: usize, what: &str| format!("{}: line {}: {what}", path.display(), n + 1);
-    let mut next = |what: &str| -> Result<(usize, String), String> {
-        match lines.next() {
-            Some((n, Ok(l))) => Ok((n, l)),
-            Some((n, Err(e))) => Err(bad(n, &e.to_string())),
-            None => Err(format!(
-                "{}: ends inside a block, before {what}",
-                path.display()
-            )),
+    let id = |x: f64| -> Result<usize, String> {
+        let i = x as usize;
+        if x != i as f64 || i < 1 || i > natoms {
+            return Err(format!("atom ID {x} is not one of 1..{natoms}"));
         }
+        Ok(i)
     };
-    while let Ok((n, l)) = next("") {
-        if l.trim().is_empty() {
-            continue;
-        }
-        if l.trim() != "ITEM: TIMESTEP" {
-            return Err(bad(
-                n,
-                &format!("expected `ITEM: TIMESTEP`, found `{}`", l.trim()),
-            ));
-        }
-        let (n, l) = next("the step number")?;
-        let step: u64 = l
-            .trim()
-            .parse()
-            .map_err(|_| bad(n, "step is not an integer"))?;
-        let (n, l) = next("NUMBER OF ENTRIES")?;
-        if !l.starts_with("ITEM: NUMBER OF ENTRIES") {
-            return Err(bad(n, "expected `ITEM: NUMBER OF ENTRIES`"));
-        }
-        let (n, l) = next("the entry count")?;
-        let count: usize = l
-            .trim()
-            .parse()
-            .map_err(|_| bad(n, "entry count is not an integer"))?;
-        // BOX BOUNDS and its three lines, then the ENTRIES header.
-        let (n, l) = next("BOX BOUNDS")?;
-        if !l.starts_with("ITEM: BOX BOUNDS") {
-            return Err(bad(n, "expected `ITEM: BOX BOUNDS`"));
-        }
-        for _ in 0..3 {
-            next("the box bounds")?;
-        }
-        let (n, l) = next("ENTRIES")?;
-        if !l.starts_with("ITEM: ENTRIES") {
-            return Err(bad(n, "expected `ITEM: ENTRIES`"));
-        }
-        let mut pairs: Vec<(usize, usize, f64)> = Vec::with_capacity(count);
-        for _ in 0..count {
-            let (n, l) = next("all entries")?;
-            let v: Vec<&str> = l.split_whitespace().collect();
-            if v.len() != 3 {
-                return Err(bad(
-                    n,
-                    "an entry does not have 3 fields (a partly written dump)",
-                ));
-            }
-            let id = |s: &str| -> Result<usize, String> {
-                let x: f64 = s.parse().map_err(|_| bad(n, "atom ID is not a number"))?;
-                let i = x as usize;
-                if x != i as f64 || i < 1 || i > natoms {
-                    return Err(bad(n, &format!("atom ID {s} is not one of 1..{natoms}")));
+    let mut out = HashMap::new();
+    each_block(
+        path,
+        3,
+        |e| id(e[0]).and(id(e[1])).map(drop),
+        |step, entries| {
+            let mut pairs: Vec<(usize, usize, f64)> = entries
+                .iter()
+                .map(|e| {
+                    let (a, b) = (e[0] as usize, e[1] as usize);
+                    (a.min(b), a.max(b), e[2])
+                })
+                .collect();
+            // Each pair once (ranks could both report one across their boundary), in the
+            // core's order of summation: sorted by (a, b).
+            pairs.sort_by_key(|x| (x.0, x.1));
+            pairs.dedup_by(|x, y| (x.0, x.1) == (y.0, y.1));
+            let mut c = 0;
+            let mut e = 0.0;
+            for (a, b, d) in pairs {
+                if d > 0.0 {
+                    let kn = plan.kn[plan.sphere_type[a - 1] - 1][plan.sphere_type[b - 1] - 1];
+                    c += 1;
+                    e += 0.5 * kn * d * d;
                 }
-                Ok(i)
-            };
-            let (a, b) = (id(v[0])?, id(v[1])?);
-            let d: f64 = v[2].parse().map_err(|_| bad(n, "δ is not a number"))?;
-            pairs.push((a.min(b), a.max(b), d));
-        }
-        // Each pair once (ranks could both report one across their boundary), in the core's
-        // order of summation: sorted by (a, b).
-        pairs.sort_by_key(|x| (x.0, x.1));
-        pairs.dedup_by(|x, y| (x.0, x.1) == (y.0, y.1));
-        let mut c = 0;
-        let mut e = 0.0;
-        for (a, b, d) in pairs {
-            if d > 0.0 {
-                let kn = plan.kn[plan.sphere_type[a - 1] - 1][plan.sphere_type[b - 1] - 1];
-                c += 1;
-                e += 0.5 * kn * d * d;
             }
-        }
-        out.insert(step, (c, e));
-    }
+            out.insert(step, (c, e));
+        },
+    )?;
     Ok(out)
 }
 
@@ -272,10 +221,31 @@ pub type DumpBlocks = std::collections::BTreeMap<u64, Vec<Vec<f64>>>;
 /// short block, an entry of the wrong width or a non-number is what a run killed mid-write
 /// leaves, and a verdict must never be drawn from it.
 pub fn read_dump(path: &Path, fields: usize) -> Result<DumpBlocks, String> {
+    let mut out = std::collections::BTreeMap::new();
+    each_block(
+        path,
+        fields,
+        |_| Ok(()),
+        |step, entries| {
+            out.insert(step, entries);
+        },
+    )?;
+    Ok(out)
+}
+
+/// Reads a dump (local or per-atom) block by block, in the file's order, and hands each
+/// block's step and entries to `block`. Every entry must have `fields` finite numbers and pass
+/// `entry` (which says what is wrong with it); the header lines must be LAMMPS' own. Anything
+/// else is an error naming the file and line, and no further block is read.
+fn each_block(
+    path: &Path,
+    fields: usize,
+    mut entry: impl FnMut(&[f64]) -> Result<(), String>,
+    mut block: impl FnMut(u64, Vec<Vec<f64>>),
+) -> Result<(), String> {
     let f =
         std::fs::File::open(path).map_err(|e| format!("{} not written: {e}", path.display()))?;
     let mut lines = std::io::BufReader::new(f).lines().enumerate();
-    let mut out = std::collections::BTreeMap::new();
     let bad = |n: usize, what: &str| format!("{}: line {}: {what}", path.display(), n + 1);
     let mut next = |what: &str| -> Result<(usize, String), String> {
         match lines.next() {
@@ -322,7 +292,8 @@ pub fn read_dump(path: &Path, fields: usize) -> Result<DumpBlocks, String> {
         if !(l.starts_with("ITEM: ENTRIES") || l.starts_with("ITEM: ATOMS")) {
             return Err(bad(n, "expected `ITEM: ENTRIES` or `ITEM: ATOMS`"));
         }
-        let mut block = Vec::with_capacity(count);
+        // The count is the file's word: the entries' memory grows with what is really there.
+        let mut entries = Vec::with_capacity(count.min(1 << 16));
         for _ in 0..count {
             let (n, l) = next("all entries")?;
             let v: Vec<&str> = l.split_whitespace().collect();
@@ -336,11 +307,12 @@ pub fn read_dump(path: &Path, fields: usize) -> Result<DumpBlocks, String> {
                 ));
             }
             let row = crate::adapters::finite_cells(&v).map_err(|w| bad(n, &w))?;
-            block.push(row);
+            entry(&row).map_err(|w| bad(n, &w))?;
+            entries.push(row);
         }
-        out.insert(step, block);
+        block(step, entries);
     }
-    Ok(out)
+    Ok(())
 }
 
 /// Every sphere on every thermo row from a `run --vtk` deck's dump ([`super::plan::PARTICLES`]),
@@ -536,7 +508,7 @@ pub fn loop_time(log: &Path, steps: u64) -> Option<std::time::Duration> {
 
 #[cfg(test)]
 mod tests {
-    use super::read_dump;
+    use super::{read_dump, read_pairs};
 
     #[test]
     fn the_loop_time_is_the_runs_loop_times_summed_when_they_cover_every_step() {
@@ -623,6 +595,36 @@ mod tests {
 
     const HEAD: &str = "ITEM: TIMESTEP\n7\nITEM: NUMBER OF ENTRIES\n2\nITEM: BOX BOUNDS mm mm mm\n\
                         0 1\n0 1\n0 1\nITEM: ENTRIES c_a[1] c_a[2] c_a[3]\n";
+
+    /// The pair dump is read as the contact dumps are: whole and finite. A NaN δ is an error
+    /// naming its line, not a pair left out of the count (`NaN > 0` is false).
+    #[test]
+    fn the_pair_dump_counts_each_touching_pair_once_and_refuses_a_nan() {
+        let setup = crate::cases::load("stack9").unwrap();
+        let plan = crate::adapters::liggghts::plan(&setup).unwrap();
+        let kn = plan.kn[plan.sphere_type[0] - 1][plan.sphere_type[1] - 1];
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("pairs.txt");
+        let read = |entries: &[&str]| {
+            let head = HEAD.replace("\n2\nITEM: BOX", &format!("\n{}\nITEM: BOX", entries.len()));
+            std::fs::write(&p, head + &entries.join("\n") + "\n").unwrap();
+            read_pairs(&p, &plan)
+        };
+        // The same pair from two ranks, and one within the skin but apart.
+        let ok = read(&["1 2 1e-3", "2 1 1e-3", "2 3 -5e-4"]).unwrap();
+        assert_eq!(ok[&7], (1, 0.5 * kn * 1e-6));
+        let e = read(&["1 2 1e-3", "2 3 nan"]).unwrap_err();
+        assert!(e.contains("line 11") && e.contains("not finite"), "{e}");
+        let e = read(&["1 2 1e-3", "2 10 1e-3"]).unwrap_err();
+        assert!(
+            e.contains("line 11") && e.contains("atom ID 10 is not one of 1..9"),
+            "{e}"
+        );
+        let e = read(&["1.5 2 1e-3"]).unwrap_err();
+        assert!(e.contains("atom ID 1.5"), "{e}");
+        let e = read(&["1 2"]).unwrap_err();
+        assert!(e.contains("has 2 fields, not 3"), "{e}");
+    }
 
     /// A contact dump is read only whole: a verdict drawn from half a block, a NaN or a cut
     /// line would be a verdict on nothing.

@@ -74,19 +74,25 @@ pub fn tail(text: &str, n: usize) -> String {
     lines[lines.len().saturating_sub(n)..].join("\n")
 }
 
+/// The last `max` bytes of a file (at most), and how many bytes came before them; `None`
+/// when it cannot be read. An engine's capture may be gigabytes: only its end is read.
+pub fn tail_bytes(p: &Path, max: u64) -> Option<(Vec<u8>, u64)> {
+    use std::io::{Read, Seek, SeekFrom};
+    let mut f = std::fs::File::open(p).ok()?;
+    let len = f.metadata().ok()?.len();
+    let skip = len.saturating_sub(max);
+    let mut buf = Vec::new();
+    f.seek(SeekFrom::Start(skip)).ok()?;
+    f.take(max).read_to_end(&mut buf).ok()?;
+    Some((buf, skip))
+}
+
 /// The last `max` bytes of a file from its last full line on, lossily decoded, with a first
 /// line saying how much came before.
 pub fn read_tail(p: &Path, max: u64) -> String {
-    use std::io::{Read, Seek, SeekFrom};
-    let Ok(mut f) = std::fs::File::open(p) else {
+    let Some((buf, skip)) = tail_bytes(p, max) else {
         return String::new();
     };
-    let len = f.metadata().map_or(0, |m| m.len());
-    let skip = len.saturating_sub(max);
-    let mut buf = Vec::new();
-    if f.seek(SeekFrom::Start(skip)).is_err() || f.take(max).read_to_end(&mut buf).is_err() {
-        return String::new();
-    }
     if skip == 0 {
         return String::from_utf8_lossy(&buf).into_owned();
     }

@@ -6,7 +6,7 @@
 //! signal's cleanup, [`crate::lifecycle::draw_status`]). Nothing at all is written when stderr
 //! is not a terminal: test output and CI logs stay free of carriage returns.
 
-use std::io::{Read, Seek, SeekFrom, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -65,12 +65,7 @@ pub fn status_text(w: &Watch, elapsed: Duration, reached: Option<u64>) -> String
 /// fields are all numbers, at least two, the first a whole one (`9 atoms` and the run's
 /// closing statistics are not rows).
 pub fn last_step(screen: &Path) -> Option<u64> {
-    let mut f = std::fs::File::open(screen).ok()?;
-    let len = f.metadata().ok()?.len();
-    f.seek(SeekFrom::Start(len.saturating_sub(SCREEN_TAIL)))
-        .ok()?;
-    let mut buf = Vec::new();
-    f.take(SCREEN_TAIL).read_to_end(&mut buf).ok()?;
+    let (buf, _) = super::process::tail_bytes(screen, SCREEN_TAIL)?;
     // What follows the last newline is a row still being written.
     let whole = &buf[..buf.iter().rposition(|&b| b == b'\n')?];
     String::from_utf8_lossy(whole)

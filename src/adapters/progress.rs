@@ -65,7 +65,7 @@ pub fn status_text(w: &Watch, elapsed: Duration, reached: Option<u64>) -> String
 /// fields are all numbers, at least two, the first a whole one (`9 atoms` and the run's
 /// closing statistics are not rows).
 pub fn last_step(screen: &Path) -> Option<u64> {
-    let (buf, _) = super::process::tail_bytes(screen, SCREEN_TAIL)?;
+    let (buf, _) = super::capture::tail_bytes(screen, SCREEN_TAIL)?;
     // What follows the last newline is a row still being written.
     let whole = &buf[..buf.iter().rposition(|&b| b == b'\n')?];
     String::from_utf8_lossy(whole)

@@ -14,7 +14,7 @@ pub mod parse;
 pub mod plan;
 pub mod staged;
 
-use super::{engine_error, failure_text, process, run_error, AdapterOptions, ExternalRun};
+use super::{capture, engine_error, failure_text, process, run_error, AdapterOptions, ExternalRun};
 use super::{Generated, Provenance, WorkDir};
 use crate::error::{Error, Result};
 use crate::scene::{
@@ -193,8 +193,8 @@ pub fn doctor() -> String {
 /// "(./src/input.cpp:259)" preceded by garbage), and a strict UTF-8 read of such a log fails
 /// and would hide the error. stdout and stderr are the runner's tails.
 fn error_line(workdir: &Path, stdout: &str, stderr: &str) -> Option<String> {
-    process::first_line_starting(&workdir.join(LOG), "ERROR")
-        .or_else(|| process::first_line_starting(&workdir.join("stdout.txt"), "ERROR"))
+    capture::first_line_starting(&workdir.join(LOG), "ERROR")
+        .or_else(|| capture::first_line_starting(&workdir.join("stdout.txt"), "ERROR"))
         .or_else(|| {
             [stdout, stderr].iter().find_map(|t| {
                 t.lines()
@@ -361,7 +361,7 @@ pub fn run(setup: &Setup, opts: &AdapterOptions) -> Result<ExternalRun> {
     };
     let (done, work) = finished(result, work, setup)?;
     // The version is the log's first line; the rest may be gigabytes.
-    let log = process::read_head(&dir.join(LOG), process::TAIL_BYTES);
+    let log = capture::read_head(&dir.join(LOG), process::TAIL_BYTES);
     let version = version_in(&log).unwrap_or_else(|| "unknown".into());
     if !dir.join(THERMO).exists() {
         // Exit 0 and no thermo log: the run loop never started, e.g. a SIGTERM during set-up
@@ -475,7 +475,7 @@ pub fn run(setup: &Setup, opts: &AdapterOptions) -> Result<ExternalRun> {
     let guards = match super::guard_output(setup, &trace, ENGINE) {
         Ok(g) => g,
         Err(why) => {
-            let said = process::last_lines_starting(&dir.join(LOG), &["ERROR", "WARNING"], 3);
+            let said = capture::last_lines_starting(&dir.join(LOG), &["ERROR", "WARNING"], 3);
             let said = if said.is_empty() {
                 String::new()
             } else {

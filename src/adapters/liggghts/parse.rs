@@ -489,7 +489,7 @@ pub fn read_contacts(
 /// `None` unless every such line reads as one (a finite T ≥ 0, a whole S) and their steps add
 /// up to `steps`: a log cut short or a deck that stopped early has no loop time for the run.
 pub fn loop_time(log: &Path, steps: u64) -> Option<std::time::Duration> {
-    let lines = crate::adapters::process::lines_starting(log, "Loop time of ");
+    let lines = crate::adapters::capture::lines_starting(log, "Loop time of ");
     let mut seconds = 0.0;
     let mut ran = 0u64;
     for line in &lines {

@@ -7,10 +7,10 @@
 //! (tests/yade.rs checks it).
 
 use super::quote::{csv_field, python_comment, python_str, shell_word};
+use super::{capture, ContactLog, Provenance, WorkDir};
 use super::{
     engine_error, failure_text, num, process, run_error, AdapterOptions, ExternalRun, Generated,
 };
-use super::{ContactLog, Provenance, WorkDir};
 use crate::contact::{ContactRule, Damping};
 use crate::error::{Error, Result};
 use crate::scene::{
@@ -1558,7 +1558,7 @@ pub fn run(setup: &Setup, opts: &AdapterOptions) -> Result<ExternalRun> {
     // Elapsed time only: the script keeps its rows until the run is over.
     let result = process::run_watched(&inv, super::watch(ENGINE, setup, opts, None));
     let trace_path = work.path().join("trace.csv");
-    let version_text = process::read_head(&work.path().join("version.txt"), 4096);
+    let version_text = capture::read_head(&work.path().join("version.txt"), 4096);
     let kept = |w: WorkDir| w.finish();
     match result {
         Err(f) => {

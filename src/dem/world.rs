@@ -964,13 +964,18 @@ impl World {
             .par_iter()
             .zip(touching.par_iter_mut())
             .enumerate()
-            .for_each(|(p, (near, t))| {
+            .for_each(|(p, (near, slot))| {
+                // Filled on this thread's stack and put back: the planes' list headers sit
+                // side by side, and a push through one that another thread is pushing next
+                // to bounces their shared cache line between the cores (see `touching`).
+                let mut t = std::mem::take(slot);
                 t.clear();
                 t.extend(
                     near.iter()
                         .filter(|&&b| rule.plane_touches(this.wall_geometry(p, b as usize).delta))
                         .map(|&b| (p as u32, b)),
                 );
+                *slot = t;
             });
     }
 

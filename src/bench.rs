@@ -280,7 +280,7 @@ pub fn table(setup: &Setup, rows: &[Row], plain: Option<&Plain>) -> String {
             (Some(w), Some(rate)) => {
                 let ratio = base.map_or("-".to_string(), |b| format!("{:.2}", b / rate));
                 let (looped, loop_ratio) = match (r.loop_s, base_loop) {
-                    (Some(l), Some(b)) if l > 0.0 => (format!("{l:.2}"), format!("{:.2}", l / b)),
+                    (Some(l), Some(b)) if b > 0.0 => (format!("{l:.2}"), format!("{:.2}", l / b)),
                     (Some(l), _) => (format!("{l:.2}"), "-".to_string()),
                     _ => ("-".to_string(), "-".to_string()),
                 };

@@ -5,10 +5,9 @@
 //!   sockets);
 //! * [`liggghts`]: an input deck run by `liggghts -in … -log …`.
 //!
-//! What the two share lives here: the work directory, the process runner ([`process`]) and the readers of what it captured
-//! ([`capture`]), the
-//! provenance written beside every stored reference, and the error that names the engine, the
-//! case and the stderr tail.
+//! What the two share lives here: the work directory, the process runner ([`process`]) and the
+//! readers of what it captured ([`capture`]), the provenance written beside every stored
+//! reference, and the error that names the engine, the case and the stderr tail.
 
 pub mod capture;
 pub mod liggghts;

@@ -145,8 +145,11 @@ fn yade_opens_no_socket() {
         .unwrap()
         .write_to(dir.path())
         .unwrap();
+    // As the harness runs it: through the launcher (which opens nothing of its own).
+    std::fs::write(dir.path().join("launch.py"), yade::LAUNCHER).unwrap();
     let mut cmd = std::process::Command::new(&inst.python);
-    cmd.args(["script.py", "trace.csv"]).current_dir(dir.path());
+    cmd.args(["launch.py", "script.py", "trace.csv"])
+        .current_dir(dir.path());
     for (k, v) in inst.env() {
         cmd.env(k, v);
     }
@@ -179,6 +182,129 @@ fn yade_opens_no_socket() {
     assert!(polls > 20, "only {polls} polls");
     assert!(sockets.is_empty(), "YADE opened sockets: {sockets:?}");
     assert!(dir.path().join("trace.csv").exists());
+}
+
+/// `python launch.py SCRIPT ARGS` in `dir` with `env`: (exit code, stdout, stderr).
+fn launch(
+    python: &Path,
+    dir: &Path,
+    env: &[(String, String)],
+    script: &str,
+    args: &[&str],
+) -> (Option<i32>, String, String) {
+    std::fs::write(dir.join("launch.py"), yade::LAUNCHER).unwrap();
+    let out = std::process::Command::new(python)
+        .arg("launch.py")
+        .arg(script)
+        .args(args)
+        .envs(env.iter().cloned())
+        .current_dir(dir)
+        .output()
+        .unwrap();
+    let text = |b: Vec<u8>| String::from_utf8(b).unwrap();
+    (out.status.code(), text(out.stdout), text(out.stderr))
+}
+
+/// The launcher's contract, against a stand-in `yade` module whose `O.tmpFilename()` names a
+/// directory of the test's: the script sees the argv, `__main__` and builtins module that
+/// `python SCRIPT ARGS` gives it, its exit status and traceback come through, and yade's
+/// directory is removed after it when empty, kept when not, left alone without yade.
+#[test]
+fn the_launcher_runs_a_script_as_python_does_then_removes_yade_s_directory() {
+    let Ok(inst) = yade::locate(yade::Precision::Double, &AdapterOptions::from_env()) else {
+        assert!(std::env::var_os("CI").is_none(), "CI must have YADE");
+        eprintln!("!!! YADE NOT FOUND: launcher test not run (it uses YADE's interpreter)");
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let (fake, tmp) = (dir.path().join("fake"), dir.path().join("yade-tmp"));
+    std::fs::create_dir_all(fake.join("yade")).unwrap();
+    std::fs::write(
+        fake.join("yade/__init__.py"),
+        "import os\nclass _O:\n    def tmpFilename(self):\n        \
+         return os.path.join(os.environ['FAKE_YADE_TMP'], 'tmp-0')\nO = _O()\n",
+    )
+    .unwrap();
+    let env = [
+        ("PYTHONPATH".to_string(), fake.display().to_string()),
+        ("FAKE_YADE_TMP".to_string(), tmp.display().to_string()),
+    ];
+    let script = "import sys, yade\n\
+                  print('argv', sys.argv, __name__, type(__builtins__).__name__, __file__)\n\
+                  if sys.argv[1] == 'raise':\n    raise ValueError('boom')\n\
+                  sys.exit(int(sys.argv[1]))\n";
+    std::fs::write(dir.path().join("s.py"), script).unwrap();
+
+    std::fs::create_dir(&tmp).unwrap();
+    let (code, out, _) = launch(&inst.python, dir.path(), &env, "s.py", &["3", "x"]);
+    assert_eq!(code, Some(3));
+    assert_eq!(out.trim(), "argv ['s.py', '3', 'x'] __main__ module s.py");
+    assert!(!tmp.exists(), "yade's empty directory was left");
+
+    std::fs::create_dir(&tmp).unwrap();
+    let (code, _, err) = launch(&inst.python, dir.path(), &env, "s.py", &["raise"]);
+    assert_eq!(code, Some(1));
+    assert!(
+        err.contains("ValueError: boom") && err.contains("s.py"),
+        "{err}"
+    );
+    assert!(!tmp.exists(), "left after an error");
+
+    std::fs::create_dir(&tmp).unwrap();
+    std::fs::write(tmp.join("saved"), "kept").unwrap();
+    let (code, _, _) = launch(&inst.python, dir.path(), &env, "s.py", &["0"]);
+    assert_eq!(code, Some(0));
+    assert!(
+        tmp.join("saved").exists(),
+        "a directory with files in it is not ours to empty"
+    );
+
+    std::fs::write(dir.path().join("plain.py"), "print('no yade')\n").unwrap();
+    let (code, out, _) = launch(&inst.python, dir.path(), &env, "plain.py", &[]);
+    assert_eq!((code, out.trim()), (Some(0), "no yade"));
+    assert!(tmp.join("saved").exists());
+}
+
+/// The real thing: the directory libyade makes at import is gone after a launched run, which
+/// also imports yade (its engine labels need `__main__`'s builtins module, which `runpy` would
+/// not give) and runs a step; the control run without the launcher leaves it.
+#[test]
+fn a_launched_yade_leaves_no_directory_in_tmp() {
+    let Ok(inst) = yade::locate(yade::Precision::Double, &AdapterOptions::from_env()) else {
+        assert!(std::env::var_os("CI").is_none(), "CI must have YADE");
+        eprintln!("!!! YADE NOT FOUND: /tmp test not run");
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let script = "import os\nfrom yade import O\nO.run(1, True)\n\
+                  print('TMP', os.path.dirname(O.tmpFilename()))\n";
+    std::fs::write(dir.path().join("s.py"), script).unwrap();
+    let tmp_of = |out: &str| {
+        let line = out.lines().find_map(|l| l.strip_prefix("TMP ")).unwrap();
+        std::path::PathBuf::from(line.trim())
+    };
+    let (code, out, err) = launch(&inst.python, dir.path(), &inst.env(), "s.py", &[]);
+    assert_eq!(code, Some(0), "{err}");
+    let made = tmp_of(&out);
+    assert!(
+        made.starts_with("/tmp") && !made.exists(),
+        "{} left",
+        made.display()
+    );
+
+    let control = std::process::Command::new(&inst.python)
+        .arg("s.py")
+        .envs(inst.env())
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    let made = tmp_of(&String::from_utf8(control.stdout).unwrap());
+    assert!(
+        made.is_dir(),
+        "without the launcher yade leaves {}",
+        made.display()
+    );
+    std::fs::remove_dir(&made).unwrap();
 }
 
 #[test]

@@ -99,8 +99,8 @@ pub fn run_watched(
     // pid.N`); 5.3 GB had piled up after a few days of CI. Measured with Open MPI 4.1.4 and
     // PMIx 4.2: one process and `mpirun -np 2` run with a `TMPDIR` 208 bytes long, so a
     // socket path's length limit is not in the way. (YADE 2023.02a ignores `TMPDIR`: its
-    // empty `/tmp/yade-XXXXXX` is a fixed template in libyade, removed only by
-    // `O.exitNoBacktrace()`, which the generated scripts do not call.)
+    // empty `/tmp/yade-XXXXXX` is a fixed template in libyade; its adapter's launcher removes
+    // it, `yade::LAUNCHER`.)
     let tmp = inv.dir.join(ENGINE_TMP);
     std::fs::create_dir_all(&tmp).map_err(|e| Failed {
         failure: Failure::Missing(format!("cannot create {}: {e}", tmp.display())),

@@ -213,16 +213,12 @@ pub fn locate(
 /// YADE's version string, asked from the build itself (about a second: the import).
 pub fn version(inst: &Installation) -> std::result::Result<String, String> {
     let dir = WorkDir::new(ENGINE, "version", false).map_err(|e| e.to_string())?;
-    let inv = process::Invocation {
-        program: inst.python.clone(),
-        args: vec![
-            "-c".into(),
-            "import yade.config as c; print('VERSION', c.version)".into(),
-        ],
-        env: inst.env(),
-        dir: dir.path().to_path_buf(),
-        timeout: std::time::Duration::from_secs(120),
-    };
+    let probe = "import yade.config as c\nprint('VERSION', c.version)\n";
+    crate::trace::write_atomic(&dir.path().join("version.py"), probe.as_bytes())
+        .map_err(|e| e.to_string())?;
+    let timeout = std::time::Duration::from_secs(120);
+    let inv = launched(inst, inst.env(), dir.path(), "version.py", vec![], timeout)
+        .map_err(|e| e.to_string())?;
     let done = process::run(&inv).map_err(|f| failure_text(&f.failure))?;
     done.stdout
         .lines()
@@ -1502,6 +1498,34 @@ fn render_body(plan: &Plan, s: &mut String) {
     }
 }
 
+/// The launcher every YADE process of the harness goes through (`launch.py`, written into its
+/// work directory): it runs the script as `python SCRIPT ARGS` would, then removes the empty
+/// `/tmp/yade-XXXXXX` that importing yade makes and never removes (the file says why). A run
+/// stopped by a signal or its timeout still leaves that directory.
+pub const LAUNCHER: &str = include_str!("launch.py");
+
+/// `python launch.py SCRIPT ARGS…` in `dir`, with the launcher written there.
+fn launched(
+    inst: &Installation,
+    env: Vec<(String, String)>,
+    dir: &Path,
+    script: &str,
+    args: Vec<String>,
+    timeout: std::time::Duration,
+) -> Result<process::Invocation> {
+    crate::trace::write_atomic(&dir.join("launch.py"), LAUNCHER.as_bytes())?;
+    Ok(process::Invocation {
+        program: inst.python.clone(),
+        args: ["launch.py".to_string(), script.to_string()]
+            .into_iter()
+            .chain(args)
+            .collect(),
+        env,
+        dir: dir.to_path_buf(),
+        timeout,
+    })
+}
+
 /// The environment of a run: the installation's, with `opts.yade_threads` OpenMP threads.
 fn run_env(inst: &Installation, opts: &AdapterOptions) -> Vec<(String, String)> {
     let mut env = inst.env();
@@ -1513,7 +1537,8 @@ fn run_env(inst: &Installation, opts: &AdapterOptions) -> Vec<(String, String)> 
 
 /// Runs a hand-written plain YADE script of `setup`'s scene (`benches/plain/<case>.py`) the way
 /// [`run`] runs a generated one: the same interpreter, module directory, threads, work
-/// directory, timeout and process lifecycle, as `python plain.py STEPS` with `setup.steps`.
+/// directory, timeout, launcher and process lifecycle, as `python launch.py plain.py STEPS` with
+/// `setup.steps`.
 /// The script must end by printing `done: STEPS steps, …`.
 pub fn run_plain(setup: &Setup, script: &str, opts: &AdapterOptions) -> Result<super::PlainRun> {
     let inst = locate(opts.precision, opts).map_err(|why| Error::EngineMissing {
@@ -1522,13 +1547,14 @@ pub fn run_plain(setup: &Setup, script: &str, opts: &AdapterOptions) -> Result<s
     })?;
     let work = WorkDir::new(ENGINE, &format!("plain-{}", setup.name), opts.keep)?;
     crate::trace::write_atomic(&work.path().join("plain.py"), script.as_bytes())?;
-    let inv = process::Invocation {
-        program: inst.python.clone(),
-        args: vec!["plain.py".into(), setup.steps.to_string()],
-        env: run_env(&inst, opts),
-        dir: work.path().to_path_buf(),
-        timeout: super::timeout_for(setup, opts),
-    };
+    let inv = launched(
+        &inst,
+        run_env(&inst, opts),
+        work.path(),
+        "plain.py",
+        vec![setup.steps.to_string()],
+        super::timeout_for(setup, opts),
+    )?;
     let done = match process::run_watched(&inv, super::watch(ENGINE, setup, opts, None)) {
         Ok(done) => done,
         Err(f) => {
@@ -1548,13 +1574,14 @@ pub fn run(setup: &Setup, opts: &AdapterOptions) -> Result<ExternalRun> {
     let generated = generate_for(setup, opts)?;
     let work = WorkDir::new(ENGINE, &setup.name, opts.keep)?;
     generated.write_to(work.path())?;
-    let inv = process::Invocation {
-        program: inst.python.clone(),
-        args: vec!["script.py".into(), "trace.csv".into()],
-        env: run_env(&inst, opts),
-        dir: work.path().to_path_buf(),
-        timeout: super::timeout_for(setup, opts),
-    };
+    let inv = launched(
+        &inst,
+        run_env(&inst, opts),
+        work.path(),
+        "script.py",
+        vec!["trace.csv".into()],
+        super::timeout_for(setup, opts),
+    )?;
     // Elapsed time only: the script keeps its rows until the run is over.
     let result = process::run_watched(&inv, super::watch(ENGINE, setup, opts, None));
     let trace_path = work.path().join("trace.csv");

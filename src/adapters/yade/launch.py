@@ -1,0 +1,29 @@
+# crossdem's launcher for YADE (src/adapters/yade/launch.py), written beside every script the
+# harness runs: `python launch.py SCRIPT ARGS...` runs SCRIPT as `python SCRIPT ARGS...` would
+# (same argv, same __main__ namespace, same exit status and traceback), then removes the
+# directory that importing yade made. libyade makes it from a fixed template, /tmp/yade-XXXXXX,
+# whatever TMPDIR says, and removes it only in O.exitNoBacktrace(); without this every run left
+# one behind. The script itself is not touched, so its hash, and the references made from it,
+# stay as they are.
+#
+# The script runs in this module's namespace, which is __main__'s, and not through runpy: yade
+# stores its labelled engines as attributes of __main__'s __builtins__, which is the builtins
+# module only in __main__ itself (runpy's namespace gets the builtins dict, and yade's import
+# fails). The launcher's own names start with _crossdem so that no script meets them.
+import os as _crossdem_os
+import sys as _crossdem_sys
+
+_crossdem_sys.argv = _crossdem_sys.argv[1:]
+__file__ = _crossdem_sys.argv[0]
+try:
+    with open(__file__, "rb") as _crossdem_file:
+        _crossdem_code = compile(_crossdem_file.read(), __file__, "exec")
+    exec(_crossdem_code)
+finally:
+    _crossdem_yade = _crossdem_sys.modules.get("yade")
+    if _crossdem_yade is not None:
+        try:
+            # rmdir, not rmtree: a script that saved into it keeps what it saved.
+            _crossdem_os.rmdir(_crossdem_os.path.dirname(_crossdem_yade.O.tmpFilename()))
+        except Exception:
+            pass  # the cleanup never replaces the script's own error or exit status

@@ -3,7 +3,8 @@
 //! Everything a run creates that must not outlive it is registered here while it exists: the
 //! process group of every engine it started, every work directory, every partial output and
 //! every lock. The runner, [`crate::adapters`]' work directory, [`PartialFile`], [`OutputSet`]
-//! and [`DirLock`] register and unregister; nothing else needs to.
+//! and [`DirLock`] register and unregister; so does the ParaView writer, whose collection a
+//! signal's cleanup writes last ([`write_on_signal`]). Nothing else needs to.
 //!
 //! * **Signals.** [`install`] (called first thing by the binary) turns SIGINT, SIGTERM and
 //!   SIGHUP into a clean exit: a thread (not the signal handler: nothing of this is
@@ -11,7 +12,8 @@
 //!   that descends from crossdem, sits in one of its engines' process groups or works in one of
 //!   its work directories (Open MPI starts each rank in a group of its own, and a grandchild
 //!   may leave the group), removes the work directories (unless kept), the partial files and
-//!   the locks, prints one line and exits 128 + the signal. Holding the lock while it does so
+//!   the locks, writes the files a run asked to have written last ([`write_on_signal`]),
+//!   prints one line and exits 128 + the signal. Holding the lock while it does so
 //!   stops every other thread at its next registration, so none goes on to write, spawn or
 //!   report an error meanwhile; a second signal finds the handler's pipe unread and is ignored.
 //! * **Any other exit path** (success, failure, timeout) kills the same three kinds of process
@@ -49,11 +51,24 @@ pub const OWNER_FILE: &str = ".crossdem-owner";
 const KILL_PATIENCE: Duration = Duration::from_secs(2);
 
 enum Item {
-    Engine { leader: i32 },
-    WorkDir { path: PathBuf, keep: bool },
+    Engine {
+        leader: i32,
+    },
+    WorkDir {
+        path: PathBuf,
+        keep: bool,
+    },
     Partial(PathBuf),
     Lock(PathBuf),
+    /// A file a run keeps whole in memory and writes now and then ([`write_on_signal`]).
+    LastWrite {
+        path: PathBuf,
+        text: LastText,
+    },
 }
+
+/// The current text of a [`Item::LastWrite`]'s file, or `None` if it cannot be had at once.
+type LastText = Box<dyn Fn() -> Option<String> + Send>;
 
 struct Registry {
     next: u64,
@@ -64,6 +79,15 @@ static REGISTRY: Mutex<Registry> = Mutex::new(Registry {
     next: 0,
     items: BTreeMap::new(),
 });
+
+impl Registry {
+    fn insert(&mut self, item: Item) -> Registration {
+        let id = self.next;
+        self.next += 1;
+        self.items.insert(id, item);
+        Registration(id)
+    }
+}
 
 /// The registry, also after a panic elsewhere: what it lists must still be cleaned up.
 fn registry() -> MutexGuard<'static, Registry> {
@@ -80,10 +104,7 @@ impl Registration {
     fn with<T>(make: impl FnOnce() -> io::Result<(T, Item)>) -> io::Result<(T, Registration)> {
         let mut r = registry();
         let (t, item) = make()?;
-        let id = r.next;
-        r.next += 1;
-        r.items.insert(id, item);
-        Ok((t, Registration(id)))
+        Ok((t, r.insert(item)))
     }
 
     /// Undoes or completes the thing and unregisters it in one step under the lock.
@@ -212,7 +233,17 @@ fn shutdown(sig: i32) -> ! {
                     locks += 1;
                 }
             }
-            Item::Engine { .. } => {}
+            Item::Engine { .. } | Item::LastWrite { .. } => {}
+        }
+    }
+    // After the partials are gone: a frame being written when the signal came is in neither
+    // the folder nor the collection.
+    let mut written = Vec::new();
+    for item in reg.items.values() {
+        if let Item::LastWrite { path, text } = item {
+            if text().is_some_and(|t| write_unregistered(path, &t).is_ok()) {
+                written.push(path.display().to_string());
+            }
         }
     }
     let code = 128 + sig;
@@ -236,6 +267,9 @@ fn shutdown(sig: i32) -> ! {
     if !kept.is_empty() {
         line.push_str(&format!("; work files kept in {}", kept.join(", ")));
     }
+    if !written.is_empty() {
+        line.push_str(&format!("; wrote {}", written.join(", ")));
+    }
     line.push_str(&format!("; exit {code}\n"));
     use std::io::IsTerminal;
     if *status {
@@ -251,6 +285,41 @@ fn shutdown(sig: i32) -> ! {
     // SAFETY: _exit(2) ends the process at once: no destructor or atexit handler runs while
     // other threads are stopped mid-way (they are, on the registry's lock).
     unsafe { libc::_exit(code) }
+}
+
+/// A whole file written under a partial name and renamed onto `path`, registering nothing: for
+/// the signal's cleanup, which holds the registry (a dead partial is the next run's to sweep).
+fn write_unregistered(path: &Path, text: &str) -> io::Result<()> {
+    let partial = partial_path(path);
+    let done = std::fs::write(&partial, text).and_then(|()| std::fs::rename(&partial, path));
+    if done.is_err() {
+        let _ = std::fs::remove_file(&partial);
+    }
+    done
+}
+
+/// Keeps `path` current if a signal stops the run: the cleanup writes `text()` there (whole,
+/// by rename) after removing the partial files, until the returned guard is dropped. For a file
+/// a run rewrites only now and then, such as a ParaView collection (once a second), so that a
+/// Ctrl-C does not cost the last second of it. `text` runs on the signal's thread while every
+/// other thread may be stopped anywhere, at its next registration: it must not wait for a lock
+/// a stopped thread could hold (use `try_lock`; `None` leaves the file as it was).
+pub fn write_on_signal(
+    path: &Path,
+    text: impl Fn() -> Option<String> + Send + 'static,
+) -> OnSignal {
+    OnSignal {
+        _registration: registry().insert(Item::LastWrite {
+            path: path.to_path_buf(),
+            text: Box::new(text),
+        }),
+    }
+}
+
+/// Unregisters its [`write_on_signal`] when dropped.
+#[must_use]
+pub struct OnSignal {
+    _registration: Registration,
 }
 
 fn remove_any(p: &Path) -> io::Result<()> {

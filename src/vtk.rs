@@ -11,6 +11,7 @@ use crate::error::{Error, Result};
 use nalgebra::Vector3;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 use std::time::{Duration, Instant};
 
 /// Bytes a frame takes per sphere, at most: thirteen shortest-round-trip numbers of up to 24
@@ -39,7 +40,10 @@ pub struct Frame<'a> {
 pub struct Writer {
     dir: PathBuf,
     stem: String,
-    frames: Vec<(f64, String)>,
+    /// Each frame's time and file name; shared with the signal's cleanup, which writes their
+    /// collection if a signal stops the run between two of the writer's own.
+    frames: Arc<Mutex<Vec<(f64, String)>>>,
+    _on_signal: crate::lifecycle::OnSignal,
     /// When the collection was last written, and whether frames came after it.
     written_at: Option<Instant>,
     pending: bool,
@@ -48,8 +52,8 @@ pub struct Writer {
 /// Least time between two writes of the collection during a run: each write holds every frame
 /// so far, so writing it after each of n frames writes n²/2 entries (3·10⁹ for the 80,000 rows
 /// of `drop-damped`); once a second bounds that by the run's seconds times n, and a run that
-/// a signal stops loses at most its last second of frames from the collection (never the
-/// frame files, nor the collection's integrity: each write is whole).
+/// a signal stops has its collection written by the signal's cleanup
+/// ([`crate::lifecycle::write_on_signal`]).
 const COLLECTION_INTERVAL: Duration = Duration::from_secs(1);
 
 impl Writer {
@@ -78,10 +82,25 @@ impl Writer {
                 std::fs::remove_file(&path).map_err(|source| Error::Io { path, source })?;
             }
         }
+        let frames = Arc::new(Mutex::new(Vec::new()));
+        let shared = Arc::clone(&frames);
+        let on_signal = crate::lifecycle::write_on_signal(&collection_path(dir, stem), move || {
+            // The writer's thread holds this lock only to push a name or to render the text,
+            // never while it waits for anything: it lets go within moments, so a few tries
+            // find it free (and a writer that somehow does not leaves the last collection).
+            for _ in 0..200 {
+                if let Ok(frames) = shared.try_lock() {
+                    return (!frames.is_empty()).then(|| collection(&frames));
+                }
+                std::thread::sleep(Duration::from_millis(1));
+            }
+            None
+        });
         Ok(Writer {
             dir: dir.to_path_buf(),
             stem: stem.to_string(),
-            frames: Vec::new(),
+            frames,
+            _on_signal: on_signal,
             written_at: None,
             pending: false,
         })
@@ -91,9 +110,10 @@ impl Writer {
     /// written [`COLLECTION_INTERVAL`] ago or never; [`Writer::finish`] (or dropping the
     /// writer) writes the rest.
     pub fn frame(&mut self, f: &Frame) -> Result<()> {
-        let name = format!("{}_{:06}.vtp", self.stem, self.frames.len());
+        let name = format!("{}_{:06}.vtp", self.stem, self.frames().len());
+        // Written first, listed after: a collection never names a frame not yet whole.
         write_atomic(&self.dir.join(&name), &polydata(f))?;
-        self.frames.push((f.time, name));
+        self.frames().push((f.time, name));
         self.pending = true;
         if self
             .written_at
@@ -106,18 +126,22 @@ impl Writer {
 
     /// Writes the collection of every frame written so far.
     pub fn finish(&mut self) -> Result<()> {
-        write_atomic(
-            &self.dir.join(format!("{}.pvd", self.stem)),
-            &collection(&self.frames),
-        )?;
+        // Rendered under the lock, written after it (the write registers with the lifecycle,
+        // which a signal's cleanup holds while it takes this lock).
+        let text = collection(&self.frames());
+        write_atomic(&collection_path(&self.dir, &self.stem), &text)?;
         self.written_at = Some(Instant::now());
         self.pending = false;
         Ok(())
     }
 
-    pub fn frames(&self) -> usize {
-        self.frames.len()
+    fn frames(&self) -> MutexGuard<'_, Vec<(f64, String)>> {
+        self.frames.lock().unwrap_or_else(PoisonError::into_inner)
     }
+}
+
+fn collection_path(dir: &Path, stem: &str) -> PathBuf {
+    dir.join(format!("{stem}.pvd"))
 }
 
 /// A run that ends by an error (a guard's stop, a failed write) still leaves the collection of

@@ -446,6 +446,83 @@ fn sigint_stops_the_core_and_releases_the_lock() {
     assert_old_set_whole(&out, "crossdem");
 }
 
+/// A signal between two of the ParaView writer's collection writes (once a second) costs the
+/// collection nothing: the cleanup writes it whole, listing exactly the frame files the run
+/// finished, in order (before, a Ctrl-C after 4 s left 3,942 frames and a collection of the
+/// first 2,825).
+#[test]
+fn sigint_during_vtk_output_leaves_the_whole_collection() {
+    let dir = tempfile::tempdir().unwrap();
+    let vtk = dir.path().join("vtk");
+    let mut child = crossdem(
+        &[
+            "run",
+            "drop-damped",
+            "--vtk",
+            vtk.to_str().unwrap(),
+            "--out",
+            dir.path().join("out").to_str().unwrap(),
+            "-q",
+        ],
+        &[],
+    );
+    let frames = |d: &Path| {
+        std::fs::read_dir(d).map_or(0, |e| {
+            e.flatten()
+                .filter(|e| e.file_name().to_string_lossy().ends_with(".vtp"))
+                .count()
+        })
+    };
+    // Past the first collection write, and then into the second before the next one.
+    let start = Instant::now();
+    while frames(&vtk) < 200 {
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "no frames written"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    std::thread::sleep(Duration::from_millis(1500));
+    // SAFETY: kill(2) on the crossdem this test started.
+    unsafe {
+        libc::kill(child.id() as i32, libc::SIGINT);
+    }
+    let status = wait_within(&mut child, Duration::from_secs(10)).expect("exits at once");
+    let text = output_of(child);
+    assert_eq!(status.code(), Some(130), "{text}");
+    let pvd = vtk.join("crossdem.pvd");
+    assert!(text.contains(&format!("wrote {}", pvd.display())), "{text}");
+    let collection = std::fs::read_to_string(&pvd).unwrap();
+    let listed: Vec<&str> = collection
+        .lines()
+        .filter_map(|l| l.split("file=\"").nth(1)?.split('"').next())
+        .collect();
+    let n = frames(&vtk);
+    assert!(n > 200, "{n} frames");
+    let expected: Vec<String> = (0..n).map(|k| format!("crossdem_{k:06}.vtp")).collect();
+    assert_eq!(
+        listed, expected,
+        "the collection lists every finished frame, in order"
+    );
+    assert!(
+        collection.trim_end().ends_with("</VTKFile>"),
+        "{collection}"
+    );
+    let partials = std::fs::read_dir(&vtk)
+        .unwrap()
+        .flatten()
+        .filter(|e| {
+            e.file_name()
+                .to_string_lossy()
+                .starts_with(".crossdem-partial")
+        })
+        .count();
+    assert_eq!(
+        partials, 0,
+        "the frame being written when the signal came is removed"
+    );
+}
+
 #[test]
 fn a_second_run_into_a_locked_out_refuses_at_once() {
     let dir = tempfile::tempdir().unwrap();

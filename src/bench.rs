@@ -41,6 +41,8 @@ pub struct Row {
     pub cpu_s: Option<f64>,
     /// A run of the hand-written plain script or deck, not of the generated files.
     pub plain: bool,
+    /// Which round of `--repeat` it ran in, from 0.
+    pub round: usize,
     /// What the run ended in: a generated run's last trace row (kinetic energy, plane forces),
     /// a plain one's closing line. For seeing that both ran the same scene.
     pub said: Option<String>,
@@ -115,15 +117,34 @@ pub fn cut(setup: &Setup, steps: u64) -> Setup {
     s
 }
 
-/// Runs every configuration of `engines` (crossdem, liggghts, yade) on `setup`; with `plain`,
-/// each engine configuration is followed by the plain script or deck on the same steps.
+/// Runs every configuration of `engines` (crossdem, liggghts, yade) on `setup`, `rounds`
+/// times over: each round runs every configuration once, in the same order, so that a
+/// machine's slow spell falls on one round of every configuration rather than on all of one.
+/// With `plain`, each engine configuration is followed by the plain script or deck on the same
+/// steps.
 pub fn bench(
     setup: &Setup,
     engines: &[Engine],
     timeout: Duration,
     plain: Option<&Plain>,
+    rounds: usize,
 ) -> Vec<Row> {
     let mut rows = Vec::new();
+    for round in 0..rounds {
+        let start = rows.len();
+        bench_round(setup, engines, timeout, plain, &mut rows);
+        rows[start..].iter_mut().for_each(|r| r.round = round);
+    }
+    rows
+}
+
+fn bench_round(
+    setup: &Setup,
+    engines: &[Engine],
+    timeout: Duration,
+    plain: Option<&Plain>,
+    rows: &mut Vec<Row>,
+) {
     let steps = setup.steps;
     type Measured = (f64, Option<f64>, Option<String>);
     let row = |engine: &str, workers, plain, cpu, r: Result<Measured>| match r {
@@ -136,6 +157,7 @@ pub fn bench(
             failure: None,
             cpu_s: cpu,
             plain,
+            round: 0,
             said,
         },
         Err(e) => Row {
@@ -147,6 +169,7 @@ pub fn bench(
             failure: Some(e.to_string()),
             cpu_s: None,
             plain,
+            round: 0,
             said: None,
         },
     };
@@ -204,7 +227,6 @@ pub fn bench(
             }
         }
     }
-    rows
 }
 
 /// User and system CPU seconds of every child process crossdem has waited for so far (each
@@ -243,64 +265,116 @@ fn last_row(trace: &crate::trace::Trace) -> String {
     parts.join(", ")
 }
 
+/// The median, the mean of the middle two of an even count; `None` of nothing.
+fn median(mut x: Vec<f64>) -> Option<f64> {
+    x.sort_by(f64::total_cmp);
+    let m = x.len() / 2;
+    match x.len() {
+        0 => None,
+        n if n % 2 == 1 => Some(x[m]),
+        _ => Some(0.5 * (x[m - 1] + x[m])),
+    }
+}
+
+/// How many rounds the rows come from.
+fn rounds(rows: &[Row]) -> usize {
+    rows.iter().map(|r| r.round + 1).max().unwrap_or(0)
+}
+
+/// One configuration's runs, in round order.
+fn runs<'a>(rows: &'a [Row], engine: &str, workers: usize, plain: bool) -> Vec<&'a Row> {
+    rows.iter()
+        .filter(|r| r.engine == engine && r.workers == workers && r.plain == plain)
+        .collect()
+}
+
+/// The median over the rounds of `f` of two configurations' runs of the same round, where it
+/// gives a value: a ratio of two runs made minutes apart, not of two medians.
+fn per_round(a: &[&Row], b: &[&Row], f: impl Fn(&Row, &Row) -> Option<f64>) -> Option<f64> {
+    let pairs = a
+        .iter()
+        .filter_map(|x| b.iter().find(|y| y.round == x.round).map(|y| (*x, *y)));
+    median(pairs.filter_map(|(x, y)| f(x, y)).collect())
+}
+
 /// The table `crossdem bench` prints: every configuration's time and rate, then, with plain
-/// files, the overhead of the generated ones.
+/// files, the overhead of the generated ones. Over several rounds each time is the median of
+/// the rounds and each ratio the median of the rounds' own ratios.
 pub fn table(setup: &Setup, rows: &[Row], plain: Option<&Plain>) -> String {
     use std::fmt::Write as _;
     let n = setup.spheres.len();
-    let core = rows
-        .iter()
-        .find(|r| r.engine == "crossdem" && r.workers == 1);
-    let base = core.and_then(|r| r.rate(n));
-    let base_loop = core.and_then(|r| r.loop_s);
+    let rounds = rounds(rows);
+    let core = runs(rows, "crossdem", 1, false);
     let mut s = String::new();
+    let how = if rounds <= 1 {
+        "every configuration run once, one after another".to_string()
+    } else {
+        format!(
+            "every configuration run {rounds} times, in {rounds} rounds of one after another; \
+             each time is the median of the rounds and each ratio the median of the rounds' \
+             ratios, the wall time's range last"
+        )
+    };
     let _ = writeln!(
         s,
-        "bench {}: {n} spheres, {} steps of dt = {} s, every configuration run once, one after another",
+        "bench {}: {n} spheres, {} steps of dt = {} s, {how}",
         setup.name, setup.steps, setup.dt
     );
     let _ = writeln!(
         s,
-        "{:<10} {:>8} {:>10} {:>20} {:>22} {:>10} {:>19}",
+        "{:<10} {:>8} {:>10} {:>20} {:>22} {:>10} {:>19}{}",
         "engine",
         "workers",
         "wall [s]",
         "particle-steps/s",
         "core (1 thread) / this",
         "loop [s]",
-        "core / this, loops"
+        "core / this, loops",
+        if rounds > 1 { "   wall range [s]" } else { "" }
     );
+    let mut configs: Vec<(&str, usize)> = Vec::new();
     for r in rows.iter().filter(|r| !r.plain) {
-        let unit = if r.engine == "liggghts" {
-            "ranks"
-        } else {
-            "threads"
+        if !configs.contains(&(r.engine.as_str(), r.workers)) {
+            configs.push((r.engine.as_str(), r.workers));
+        }
+    }
+    for (engine, workers) in configs {
+        let these = runs(rows, engine, workers, false);
+        let unit = unit(engine);
+        let walls: Vec<f64> = these.iter().filter_map(|r| r.wall_s).collect();
+        let failures: Vec<&str> = these.iter().filter_map(|r| r.failure.as_deref()).collect();
+        let Some(w) = median(walls.clone()) else {
+            let why = failures.first().copied().unwrap_or("no time");
+            let _ = writeln!(s, "{engine:<10} {workers:>2} {unit:<7} failed: {why}");
+            continue;
         };
-        match (r.wall_s, r.rate(n)) {
-            (Some(w), Some(rate)) => {
-                let ratio = base.map_or("-".to_string(), |b| format!("{:.2}", b / rate));
-                let (looped, loop_ratio) = match (r.loop_s, base_loop) {
-                    (Some(l), Some(b)) if b > 0.0 => (format!("{l:.2}"), format!("{:.2}", l / b)),
-                    (Some(l), _) => (format!("{l:.2}"), "-".to_string()),
-                    _ => ("-".to_string(), "-".to_string()),
-                };
-                let _ = writeln!(
-                    s,
-                    "{:<10} {:>2} {unit:<7} {w:>8.2} {rate:>20.4e} {ratio:>22} {looped:>10} \
-                     {loop_ratio:>19}",
-                    r.engine, r.workers
-                );
-            }
-            _ => {
-                let _ = writeln!(
-                    s,
-                    "{:<10} {:>2} {unit:<7} failed: {}",
-                    r.engine,
-                    r.workers,
-                    r.failure.as_deref().unwrap_or("no time")
-                );
+        let rate = setup.steps as f64 * n as f64 / w;
+        let ratio = per_round(&core, &these, |b, t| Some(b.rate(n)? / t.rate(n)?));
+        let ratio = ratio.map_or("-".to_string(), |x| format!("{x:.2}"));
+        let looped = median(these.iter().filter_map(|r| r.loop_s).collect());
+        let loop_ratio = per_round(&core, &these, |b, t| {
+            let (l, b) = (t.loop_s?, b.loop_s?);
+            (b > 0.0).then(|| l / b)
+        });
+        let looped = looped.map_or("-".to_string(), |l| format!("{l:.2}"));
+        let loop_ratio = loop_ratio.map_or("-".to_string(), |x| format!("{x:.2}"));
+        let mut line = format!(
+            "{engine:<10} {workers:>2} {unit:<7} {w:>8.2} {rate:>20.4e} {ratio:>22} {looped:>10} \
+             {loop_ratio:>19}"
+        );
+        if rounds > 1 {
+            let (lo, hi) = walls
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+                    (a.min(x), b.max(x))
+                });
+            line.push_str(&format!("   {lo:.2}–{hi:.2}"));
+            if let Some(f) = failures.first() {
+                let k = failures.len();
+                line.push_str(&format!(" ({k} of {rounds} runs failed: {f})"));
             }
         }
+        let _ = writeln!(s, "{line}");
     }
     if rows.iter().any(|r| r.engine != "crossdem" && !r.plain) {
         let _ = writeln!(
@@ -378,26 +452,30 @@ fn overhead(setup: &Setup, rows: &[Row], plain: Option<&Plain>) -> String {
             continue;
         }
         for workers in [1usize, 2] {
-            let pick = |p: bool| {
-                rows.iter()
-                    .find(|r| r.engine == *engine && r.workers == workers && r.plain == p)
-            };
-            let (Some(g), Some(p)) = (pick(false), pick(true)) else {
+            let (g, p) = (
+                runs(rows, engine, workers, false),
+                runs(rows, engine, workers, true),
+            );
+            if g.is_empty() || p.is_empty() {
                 continue;
-            };
+            }
             let lead = format!("{engine:<10} {workers:>2} {:<7}", unit(engine));
-            match (g.wall_s, p.wall_s) {
-                (Some(gw), Some(pw)) => {
-                    let ratio = gw / pw;
+            let wall = |x: &[&Row]| median(x.iter().filter_map(|r| r.wall_s).collect());
+            let ratio = per_round(&g, &p, |g, p| Some(g.wall_s? / p.wall_s?));
+            match (wall(&g), wall(&p), ratio) {
+                (Some(gw), Some(pw), Some(ratio)) => {
                     let verdict = if ratio <= bound {
                         format!("pass: {ratio:.2} ≤ {bound}")
                     } else {
                         format!("FAIL: {ratio:.2} > {bound}")
                     };
-                    let cpu = match (g.cpu_s, p.cpu_s) {
-                        (Some(gc), Some(pc)) if pc > 0.0 => {
-                            format!("{gc:.2} / {pc:.2} = {:.2}", gc / pc)
-                        }
+                    let cpu = |x: &[&Row]| median(x.iter().filter_map(|r| r.cpu_s).collect());
+                    let cpu_ratio = per_round(&g, &p, |g, p| {
+                        let (gc, pc) = (g.cpu_s?, p.cpu_s?);
+                        (pc > 0.0).then(|| gc / pc)
+                    });
+                    let cpu = match (cpu(&g), cpu(&p), cpu_ratio) {
+                        (Some(gc), Some(pc), Some(cr)) => format!("{gc:.2} / {pc:.2} = {cr:.2}"),
                         _ => "-".into(),
                     };
                     let _ = writeln!(
@@ -405,19 +483,20 @@ fn overhead(setup: &Setup, rows: &[Row], plain: Option<&Plain>) -> String {
                         "{lead} {gw:>11.2} {pw:>10.2} {ratio:>16.2}  {verdict:<21} {cpu}"
                     );
                 }
-                _ => {
-                    let which = match (g.wall_s, p.wall_s) {
+                (gw, pw, _) => {
+                    let which = match (gw, pw) {
                         (None, None) => "generated and plain failed",
                         (None, _) => "generated failed",
-                        _ => "plain failed",
+                        (_, None) => "plain failed",
+                        _ => "no round ran both",
                     };
                     let _ = writeln!(s, "{lead} no ratio: {which} (below)");
-                    for r in [g, p] {
-                        if let Some(f) = &r.failure {
-                            let kind = if r.plain { "plain" } else { "generated" };
-                            failures.push(format!("{lead} {kind}: {f}"));
-                        }
-                    }
+                }
+            }
+            for r in g.iter().chain(&p) {
+                if let Some(f) = &r.failure {
+                    let kind = if r.plain { "plain" } else { "generated" };
+                    failures.push(format!("{lead} {kind}: {f}"));
                 }
             }
         }
@@ -426,10 +505,10 @@ fn overhead(setup: &Setup, rows: &[Row], plain: Option<&Plain>) -> String {
         let _ = writeln!(s, "{f}");
     }
     // The same scene: what the generated run's last trace row and the plain run's closing line
-    // say (one worker).
+    // say (one worker, the first round).
     let ended: Vec<&Row> = rows
         .iter()
-        .filter(|r| r.workers == 1 && r.said.is_some() && r.engine != "crossdem")
+        .filter(|r| r.workers == 1 && r.round == 0 && r.said.is_some() && r.engine != "crossdem")
         .collect();
     if ended.iter().any(|r| r.plain) {
         let _ = writeln!(
@@ -454,4 +533,106 @@ fn overhead(setup: &Setup, rows: &[Row], plain: Option<&Plain>) -> String {
 /// Loads a case or scene and cuts it.
 pub fn setup_for(case: &str, steps: u64) -> Result<Setup> {
     Ok(cut(&crate::cases::load(case)?, steps))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(engine: &str, workers: usize, plain: bool, round: usize, wall: Option<f64>) -> Row {
+        Row {
+            engine: engine.into(),
+            workers,
+            steps: 100,
+            wall_s: wall,
+            loop_s: wall.map(|w| 0.9 * w),
+            failure: wall.is_none().then(|| "boom".to_string()),
+            cpu_s: wall,
+            plain,
+            round,
+            said: None,
+        }
+    }
+
+    fn line<'a>(table: &'a str, lead: &str) -> &'a str {
+        table
+            .lines()
+            .find(|l| l.starts_with(lead))
+            .unwrap_or_else(|| panic!("no `{lead}` in\n{table}"))
+    }
+
+    /// Over rounds: times are medians, ratios the medians of each round's own ratio (here 1.5,
+    /// where the ratio of the medians would be 1.1), a failed round is named, and the overhead's
+    /// verdict is on the median of the rounds' generated/plain ratios.
+    #[test]
+    fn rounds_give_medians_and_per_round_ratios() {
+        let setup = setup_for("lattice", 100).unwrap();
+        let mut rows = Vec::new();
+        for (k, (core, lig, two, gen, pl)) in [
+            (1.0, 1.5, Some(1.0), 3.0, 2.0),
+            (3.0, 6.3, None, 4.0, 2.0),
+            (2.0, 2.2, Some(1.2), 2.0, 2.0),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            rows.push(row("crossdem", 1, false, k, Some(core)));
+            rows.push(row("liggghts", 1, false, k, Some(lig)));
+            rows.push(row("liggghts", 2, false, k, two));
+            rows.push(row("yade", 1, false, k, Some(gen)));
+            rows.push(row("yade", 1, true, k, Some(pl)));
+        }
+        let t = table(&setup, &rows, plain_for("lattice"));
+        assert!(t.contains("run 3 times, in 3 rounds"), "{t}");
+        let cells = |lead: &str| {
+            line(&t, lead)[lead.len()..]
+                .split_whitespace()
+                .map(str::to_string)
+                .collect::<Vec<_>>()
+        };
+        // wall, rate, ratio, loop, loop ratio, range.
+        let c = cells("crossdem    1 threads ");
+        assert_eq!(
+            [&c[0], &c[2], &c[4], &c[5]],
+            ["2.00", "1.00", "1.00", "1.00–3.00"]
+        );
+        let l = cells("liggghts    1 ranks   ");
+        assert_eq!(
+            [&l[0], &l[2], &l[3], &l[4], &l[5]],
+            ["2.20", "1.50", "1.98", "1.50", "1.50–6.30"]
+        );
+        let two = line(&t, "liggghts    2 ranks   ");
+        assert!(
+            two.contains("1.10") && two.contains("(1 of 3 runs failed: boom)"),
+            "{two}"
+        );
+        // Generated/plain by round: 1.5, 2.0, 1.0 → 1.5 (the medians' ratio would be 1.5 too;
+        // the wall cells are the medians 3.00 and 2.00).
+        let y = line(&t, "yade        1 threads").to_string();
+        let o = t
+            .lines()
+            .rfind(|l| l.starts_with("yade        1 threads"))
+            .unwrap();
+        assert_ne!(y, o, "the overhead row is the second yade row");
+        let oc: Vec<&str> = o.split_whitespace().collect();
+        assert_eq!(oc[3..8], ["3.00", "2.00", "1.50", "pass:", "1.50"], "{o}");
+    }
+
+    /// One round prints as it always has: no range column, "run once".
+    #[test]
+    fn one_round_prints_no_range() {
+        let setup = setup_for("lattice", 100).unwrap();
+        let rows = vec![
+            row("crossdem", 1, false, 0, Some(1.0)),
+            row("crossdem", 2, false, 0, Some(0.6)),
+        ];
+        let t = table(&setup, &rows, None);
+        assert!(
+            t.contains("every configuration run once, one after another"),
+            "{t}"
+        );
+        assert!(!t.contains("range"), "{t}");
+        let two = line(&t, "crossdem    2 threads ");
+        assert_eq!(two.split_whitespace().count(), 8, "{two}");
+    }
 }

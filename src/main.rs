@@ -373,6 +373,11 @@ struct BenchArgs {
     /// Wall-clock limit of one external run, s.
     #[arg(long, default_value_t = 3600)]
     timeout: u64,
+    /// Rounds: every configuration runs this many times, each round all of them one after
+    /// another; the table gives medians (ratios: of each round's own) and the wall times' range.
+    /// On a shared or noisy machine, 5 rounds say more than one.
+    #[arg(long, default_value_t = 1)]
+    repeat: usize,
 }
 
 /// The engines that run a scene (`bench`, `converge`): every `Engine` but the exact solution,
@@ -799,20 +804,29 @@ fn cmd_regenerate() -> Result<ExitCode, Error> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// `bench --repeat`'s bound: a hundred rounds of a full bench is days already.
+const MAX_REPEAT: usize = 100;
+
 fn cmd_bench(args: BenchArgs) -> Result<ExitCode, Error> {
     let BenchArgs {
         case,
         steps,
         engines,
         timeout,
+        repeat,
     } = args;
     if steps == 0 {
         return Err(Error::Usage("--steps: must be at least 1".into()));
     }
+    if !(1..=MAX_REPEAT).contains(&repeat) {
+        return Err(Error::Usage(format!(
+            "--repeat: must be 1 to {MAX_REPEAT}, got {repeat}"
+        )));
+    }
     let setup = crossdem::bench::setup_for(&case, steps)?;
     let plain = crossdem::bench::plain_for(&case);
     let timeout = timeout_arg("--timeout", timeout as f64)?;
-    let rows = crossdem::bench::bench(&setup, &engines, timeout, plain);
+    let rows = crossdem::bench::bench(&setup, &engines, timeout, plain, repeat);
     out!("{}", crossdem::bench::table(&setup, &rows, plain));
     Ok(ExitCode::SUCCESS)
 }

@@ -225,3 +225,50 @@ fn bench_times_the_plain_scripts_beside_the_generated_ones() {
         }
     }
 }
+
+/// `--repeat N` runs N rounds and says so; each row gets its wall times' range. Out of range,
+/// it is a usage error naming the flag and what it allows.
+#[test]
+fn bench_repeat_runs_rounds() {
+    let out = Command::new(env!("CARGO_BIN_EXE_crossdem"))
+        .args([
+            "bench",
+            "lattice",
+            "--steps",
+            "20",
+            "--engines",
+            "crossdem",
+            "--repeat",
+            "2",
+        ])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{stdout}");
+    assert!(
+        stdout.contains("every configuration run 2 times, in 2 rounds"),
+        "{stdout}"
+    );
+    for lead in ["crossdem    1 threads ", "crossdem    2 threads "] {
+        let row = stdout
+            .lines()
+            .find(|l| l.starts_with(lead))
+            .unwrap_or_else(|| panic!("no `{lead}` in {stdout}"));
+        let range = row.split_whitespace().last().unwrap();
+        let (lo, hi) = range.split_once('–').unwrap_or_else(|| panic!("{row}"));
+        let (lo, hi): (f64, f64) = (lo.parse().unwrap(), hi.parse().unwrap());
+        assert!(0.0 <= lo && lo <= hi, "{row}");
+    }
+    for bad in ["0", "101"] {
+        let out = Command::new(env!("CARGO_BIN_EXE_crossdem"))
+            .args(["bench", "lattice", "--repeat", bad])
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{stderr}");
+        assert!(
+            stderr.contains(&format!("--repeat: must be 1 to 100, got {bad}")),
+            "{stderr}"
+        );
+    }
+}

@@ -56,6 +56,8 @@ fn liggghts() -> Option<PathBuf> {
 
 /// `verify drop-damped` with YADE and LIGGGHTS wrapped so that `corrupt_yade` / `corrupt_liggghts`
 /// (shell commands run after the real engine, in its work directory) damage what they wrote.
+/// They name the files, not the engine's arguments: how an engine is invoked may change (YADE's
+/// script now goes through a launcher) while what it writes where stays.
 fn verify_with(corrupt_yade: &str, corrupt_liggghts: &str) -> Option<(Output, PathBuf)> {
     let (y, l) = (yade()?, liggghts()?);
     let dir = tempfile::tempdir().unwrap().keep();
@@ -105,7 +107,7 @@ fn assert_engine_errors(o: &Output, out: &Path, engines: &[&str], needle: &str) 
 fn nan_engine_output_is_an_engine_error_never_a_pass() {
     // The last column of every data row becomes nan, under the engines' own real headers.
     let Some((o, out)) = verify_with(
-        "sed -i '2,$ s/[^,]*$/nan/' \"$2\"",
+        "sed -i '2,$ s/[^,]*$/nan/' trace.csv",
         "sed -i -E '/^ *[0-9]/ s/[^ ]+ *$/nan/' thermo.txt",
     ) else {
         return;
@@ -122,7 +124,7 @@ fn nan_engine_output_is_an_engine_error_never_a_pass() {
 fn a_truncated_yade_trace_is_an_engine_error() {
     // 22 data rows of 80,001 kept: what a YADE killed after a few steps leaves behind.
     let Some((o, out)) = verify_with(
-        "head -n 23 \"$2\" > \"$2.cut\" && mv \"$2.cut\" \"$2\"",
+        "head -n 23 trace.csv > trace.csv.cut && mv trace.csv.cut trace.csv",
         "true",
     ) else {
         return;

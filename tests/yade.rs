@@ -364,7 +364,7 @@ fn garbled_output_is_reported_as_unreadable() {
     let fake = dir.path().join("fake-python");
     std::fs::write(
         &fake,
-        "#!/bin/sh\nprintf 'not a trace\\n1,2,x\\n' > \"$2\"\n",
+        "#!/bin/sh\nprintf 'not a trace\\n1,2,x\\n' > trace.csv\n",
     )
     .unwrap();
     {

@@ -942,6 +942,28 @@ fn tracks(c: &Checker, f: &SceneFile, bodies: &Bodies) -> Result<Vec<Track>, Sce
                 "must list at least one of x, y, z, vx, vy, vz, wx, wy, wz",
             ));
         }
+        // A trace names its columns `body.field`: a second entry for a body, or a field listed
+        // twice, would write two columns of one name, which no comparison could tell apart.
+        if let Some(j) = track.iter().position(|k: &Track| k.body == body) {
+            return Err(c.err(
+                format!("output.track[{i}].body"),
+                format!(
+                    "{} is tracked already by output.track[{j}]; list all its fields there",
+                    shown(&t.body)
+                ),
+            ));
+        }
+        if let Some((k, fld)) = t
+            .fields
+            .iter()
+            .enumerate()
+            .find(|&(k, fld)| t.fields[..k].contains(fld))
+        {
+            return Err(c.err(
+                format!("output.track[{i}].fields[{k}]"),
+                format!("`{}` is listed twice; each field at most once", fld.name()),
+            ));
+        }
         track.push(Track {
             body,
             name: t.body.clone(),

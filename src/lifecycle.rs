@@ -45,6 +45,12 @@ pub const PARTIAL_PREFIX: &str = ".crossdem-partial-";
 pub const LOCK_FILE: &str = ".crossdem.lock";
 /// The file in a work directory that names its owner (removed when the directory is kept).
 pub const OWNER_FILE: &str = ".crossdem-owner";
+/// The file in a work directory that names, one per line, directories its engine made in the
+/// temporary directory outside it: libyade's `/tmp/yade-XXXXXX`, which it makes at import
+/// whatever `TMPDIR` says (`src/adapters/yade/launch.py` writes this file). They go with the
+/// work directory however the run ends, its signal and timeout included, and only while
+/// empty: [`remove_outside`].
+pub const OUTSIDE_FILE: &str = ".crossdem-outside";
 
 /// How long a kill may take to freeze the processes it finds, then to see them gone: the
 /// bound on a clean exit after a signal.
@@ -215,10 +221,12 @@ fn shutdown(sig: i32) -> ! {
     for item in reg.items.values() {
         match item {
             Item::WorkDir { path, keep: true } => {
+                remove_outside(path);
                 let _ = std::fs::remove_file(path.join(OWNER_FILE));
                 kept.push(path.display().to_string());
             }
             Item::WorkDir { path, keep: false } => {
+                remove_outside(path);
                 if std::fs::remove_dir_all(path).is_ok() {
                     dirs += 1;
                 }
@@ -665,7 +673,27 @@ fn sweep_work_dirs(tmp: &Path) {
                     &[],
                 );
             }
+            remove_outside(&e.path());
             let _ = std::fs::remove_dir_all(e.path());
+        }
+    }
+}
+
+/// Removes the directories that `work`'s [`OUTSIDE_FILE`] names, each only if it is empty
+/// (`rmdir`: what an engine saved there stays) and directly in `/tmp` or the temporary
+/// directory (the file is the engine's writing, so nothing else is touched on its word).
+pub fn remove_outside(work: &Path) {
+    let Ok(text) = std::fs::read_to_string(work.join(OUTSIDE_FILE)) else {
+        return;
+    };
+    let tmp = std::env::temp_dir();
+    for line in text.lines() {
+        let dir = Path::new(line);
+        let in_tmp = dir
+            .parent()
+            .is_some_and(|p| p == Path::new("/tmp") || p == tmp);
+        if dir.is_absolute() && in_tmp && dir.file_name().is_some() {
+            let _ = std::fs::remove_dir(dir);
         }
     }
 }
@@ -685,6 +713,7 @@ impl WorkDirEntry {
         let keep = self.keep;
         let reg = self.reg.take()?;
         reg.release_with(|| {
+            remove_outside(dir.path());
             if keep {
                 let _ = std::fs::remove_file(dir.path().join(OWNER_FILE));
                 Some(dir.keep())
@@ -1163,5 +1192,48 @@ mod tests {
         drop(lock);
         assert!(!dir.path().join(LOCK_FILE).exists());
         drop(lock_dir(dir.path()).unwrap());
+    }
+
+    #[test]
+    fn a_work_dir_takes_the_empty_tmp_directories_its_note_names_and_nothing_else() {
+        let made = |tag: &str| {
+            tempfile::Builder::new()
+                .prefix(&format!("crossdem-test-outside-{tag}-"))
+                .tempdir_in("/tmp")
+                .unwrap()
+                .keep()
+        };
+        let (empty, full) = (made("empty"), made("full"));
+        std::fs::write(full.join("saved"), "kept").unwrap();
+        // Empty, but not directly in a temporary directory: not the engine's to name.
+        let deep = made("deep").join("inner");
+        std::fs::create_dir(&deep).unwrap();
+        let w = work_dir("outside-test", false).unwrap();
+        let note = [
+            &empty,
+            &full,
+            &deep,
+            Path::new("relative/dir"),
+            Path::new("/tmp/.."),
+        ]
+        .map(|p| p.display().to_string())
+        .join("\n");
+        std::fs::write(w.path().join(OUTSIDE_FILE), note).unwrap();
+        let work = w.path().to_path_buf();
+        drop(w);
+        assert!(
+            !work.exists() && !empty.exists(),
+            "the note's empty directory left"
+        );
+        assert!(
+            full.join("saved").exists(),
+            "an engine's saved file removed"
+        );
+        assert!(
+            deep.exists(),
+            "a directory outside /tmp's own entries removed"
+        );
+        std::fs::remove_dir_all(&full).unwrap();
+        std::fs::remove_dir_all(deep.parent().unwrap()).unwrap();
     }
 }

@@ -324,6 +324,8 @@ fn interrupt_live(engine: &str, extra: &[&str], sig: i32, label: &str, engine_pr
     let (_, workdir) = engine_of(pid, &format!("{engine}-lifecycle-grid"), engine_procs);
     // Let the engine get into its run loop.
     std::thread::sleep(Duration::from_millis(500));
+    // libyade's own directory in /tmp, which the launcher named in the work directory.
+    let yade_tmp = (engine == "yade").then(|| yade_outside(&workdir));
     if engine == "liggghts" {
         // Open MPI's session directory, which it never removes by itself, is in the work
         // directory (the engine's TMPDIR), so it goes with it.
@@ -376,8 +378,75 @@ fn interrupt_live(engine: &str, extra: &[&str], sig: i32, label: &str, engine_pr
     assert!(text.contains("crossdem: stopped by SIG"), "{text}");
     assert!(text.contains("removed 1 work directory"), "{text}");
     assert_all_gone(&procs, &workdir);
+    if let Some(d) = yade_tmp {
+        assert!(!d.exists(), "{label}: yade's {} left", d.display());
+    }
     assert_old_set_whole(&out, engine);
     assert!(took < Duration::from_secs(5), "{label}: took {took:?}");
+}
+
+/// The directory that libyade made in /tmp for the run in `workdir`, as the launcher named
+/// it there (`lifecycle::OUTSIDE_FILE`) once yade was imported; it exists while the run does.
+fn yade_outside(workdir: &Path) -> PathBuf {
+    let note = workdir.join(crossdem::lifecycle::OUTSIDE_FILE);
+    let start = Instant::now();
+    let text = loop {
+        match std::fs::read_to_string(&note) {
+            Ok(t) => break t,
+            Err(e) if start.elapsed() > Duration::from_secs(60) => {
+                panic!("the launcher wrote no {} in 60 s: {e}", note.display())
+            }
+            Err(_) => std::thread::sleep(Duration::from_millis(20)),
+        }
+    };
+    let dir = PathBuf::from(text.trim());
+    assert!(
+        dir.starts_with("/tmp") && dir.is_dir(),
+        "{} names {}",
+        note.display(),
+        dir.display()
+    );
+    dir
+}
+
+/// A YADE run stopped by its timeout leaves no directory in /tmp either: the launcher never
+/// gets to remove it, the harness does, from the work directory's note (kept here with
+/// `--keep`, so that the test can read which directory it was).
+#[test]
+fn a_yade_timeout_leaves_nothing_in_tmp() {
+    if !engine_here("yade", false) {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("grid.toml");
+    std::fs::write(&scene, GRID).unwrap();
+    let out = dir.path().join("out");
+    let args = [
+        "run",
+        scene.to_str().unwrap(),
+        "--engine",
+        "yade",
+        "--timeout",
+        "8",
+        "--keep",
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+    ];
+    let text = output_of(crossdem(&args, &[]));
+    assert!(text.contains("engine hung: killed after 8 s"), "{text}");
+    let kept = text
+        .split("work files kept in ")
+        .nth(1)
+        .and_then(|r| r.split(')').next())
+        .unwrap_or_else(|| panic!("no kept work directory named: {text}"));
+    let workdir = PathBuf::from(kept);
+    let note = workdir.join(crossdem::lifecycle::OUTSIDE_FILE);
+    let named = std::fs::read_to_string(&note).unwrap_or_else(|e| panic!("{text}\n{e}"));
+    let yade_tmp = PathBuf::from(named.trim());
+    std::fs::remove_dir_all(&workdir).unwrap();
+    assert!(yade_tmp.starts_with("/tmp"), "{}", yade_tmp.display());
+    assert!(!yade_tmp.exists(), "yade's {} left", yade_tmp.display());
 }
 
 #[test]

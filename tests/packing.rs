@@ -426,9 +426,11 @@ fn yade_export_text_reads_back_to_its_six_digits() {
     }
     script.push_str("export.text('written.txt')\n");
     std::fs::write(d.join("export.py"), script).unwrap();
-    // As the adapter runs YADE: its module on the path, no launcher, so no servers start.
+    // As the adapter runs YADE: its module on the path, not YADE's own launcher, so no servers
+    // start, and through crossdem's, so that yade's directory in /tmp goes when it ends.
+    std::fs::write(d.join("launch.py"), crossdem::adapters::yade::LAUNCHER).unwrap();
     let out = Command::new(&inst.python)
-        .arg("export.py")
+        .args(["launch.py", "export.py"])
         .env("PYTHONPATH", &inst.module_dir)
         .current_dir(d)
         .output()

@@ -263,6 +263,24 @@ fn the_launcher_runs_a_script_as_python_does_then_removes_yade_s_directory() {
     let (code, out, _) = launch(&inst.python, dir.path(), &env, "plain.py", &[]);
     assert_eq!((code, out.trim()), (Some(0), "no yade"));
     assert!(tmp.join("saved").exists());
+
+    // As the harness runs it: the directory is named in the work directory before the script
+    // starts, for a run that a signal or its timeout stops before the launcher's cleanup.
+    std::fs::remove_dir_all(&tmp).unwrap();
+    std::fs::create_dir(&tmp).unwrap();
+    let mut noted = env.to_vec();
+    noted.push(("CROSSDEM_YADE_OUTSIDE".to_string(), "note".to_string()));
+    std::fs::write(
+        dir.path().join("n.py"),
+        "import sys
+print(open('note').read().strip(), 'yade' in sys.modules)
+",
+    )
+    .unwrap();
+    let (code, out, err) = launch(&inst.python, dir.path(), &noted, "n.py", &[]);
+    assert_eq!(code, Some(0), "{err}");
+    assert_eq!(out.trim(), format!("{} True", tmp.display()));
+    assert!(!tmp.exists() && !dir.path().join("note.part").exists());
 }
 
 /// The real thing: the directory libyade makes at import is gone after a launched run, which

@@ -15,6 +15,18 @@ import sys as _crossdem_sys
 
 _crossdem_sys.argv = _crossdem_sys.argv[1:]
 __file__ = _crossdem_sys.argv[0]
+# A run stopped by a signal or its timeout never reaches the `finally` below. So, when the
+# harness names a file in CROSSDEM_YADE_OUTSIDE, yade is imported before the script (which
+# makes the directory now, and the script's own import a no-op) and the directory is written
+# there, whole, for the harness to remove after the kill. Scripts that do not import yade
+# themselves are not run this way.
+_crossdem_note = _crossdem_os.environ.get("CROSSDEM_YADE_OUTSIDE")
+if _crossdem_note:
+    import yade as _crossdem_yade
+
+    with open(_crossdem_note + ".part", "w") as _crossdem_file:
+        _crossdem_file.write(_crossdem_os.path.dirname(_crossdem_yade.O.tmpFilename()) + "\n")
+    _crossdem_os.replace(_crossdem_note + ".part", _crossdem_note)
 try:
     with open(__file__, "rb") as _crossdem_file:
         _crossdem_code = compile(_crossdem_file.read(), __file__, "exec")

@@ -1501,7 +1501,8 @@ fn render_body(plan: &Plan, s: &mut String) {
 /// The launcher every YADE process of the harness goes through (`launch.py`, written into its
 /// work directory): it runs the script as `python SCRIPT ARGS` would, then removes the empty
 /// `/tmp/yade-XXXXXX` that importing yade makes and never removes (the file says why). A run
-/// stopped by a signal or its timeout still leaves that directory.
+/// stopped by a signal or its timeout cannot: the launcher names the directory in the work
+/// directory's [`crate::lifecycle::OUTSIDE_FILE`] first, and the harness removes it.
 pub const LAUNCHER: &str = include_str!("launch.py");
 
 /// `python launch.py SCRIPT ARGS…` in `dir`, with the launcher written there.
@@ -1514,6 +1515,13 @@ fn launched(
     timeout: std::time::Duration,
 ) -> Result<process::Invocation> {
     crate::trace::write_atomic(&dir.join("launch.py"), LAUNCHER.as_bytes())?;
+    // The launcher names yade's directory in the work directory, for the harness to remove
+    // when a signal or the timeout stops the run before the launcher can.
+    let mut env = env;
+    env.push((
+        "CROSSDEM_YADE_OUTSIDE".to_string(),
+        crate::lifecycle::OUTSIDE_FILE.to_string(),
+    ));
     Ok(process::Invocation {
         program: inst.python.clone(),
         args: ["launch.py".to_string(), script.to_string()]

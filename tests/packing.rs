@@ -403,14 +403,9 @@ types = ["grain", "light"]
 
 #[test]
 fn yade_export_text_reads_back_to_its_six_digits() {
-    if !common::have("yade", "the YADE text reader test") {
+    let Some(inst) = common::yade_here("the YADE text reader test") else {
         return;
-    }
-    let inst = crossdem::adapters::yade::locate(
-        crossdem::adapters::yade::Precision::Double,
-        &crossdem::adapters::AdapterOptions::from_env(),
-    )
-    .unwrap();
+    };
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let spheres = [

@@ -31,15 +31,7 @@ fn script(dir: &Path, name: &str, body: &str) -> PathBuf {
 
 /// The real YADE interpreter and module directory, or `None` (loudly) where YADE is absent.
 fn yade() -> Option<crossdem::adapters::yade::Installation> {
-    use crossdem::adapters::{yade, AdapterOptions};
-    match yade::locate(yade::Precision::Double, &AdapterOptions::default()) {
-        Ok(i) => Some(i),
-        Err(e) => {
-            assert!(!in_ci(), "CI must have YADE: {e}");
-            eprintln!("!!! YADE NOT FOUND, test not run: {e}");
-            None
-        }
-    }
+    common::yade_here("a test of broken YADE output")
 }
 
 fn liggghts() -> Option<PathBuf> {

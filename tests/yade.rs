@@ -134,9 +134,7 @@ fn stored_references_agree_with_the_core_when_yade_is_absent() {
 
 #[test]
 fn yade_opens_no_socket() {
-    let Ok(inst) = yade::locate(yade::Precision::Double, &AdapterOptions::from_env()) else {
-        assert!(std::env::var_os("CI").is_none(), "CI must have YADE");
-        eprintln!("!!! YADE NOT FOUND: socket test not run");
+    let Some(inst) = common::yade_here("socket test") else {
         return;
     };
     let setup = cases::load("stack9").unwrap();
@@ -211,9 +209,7 @@ fn launch(
 /// directory is removed after it when empty, kept when not, left alone without yade.
 #[test]
 fn the_launcher_runs_a_script_as_python_does_then_removes_yade_s_directory() {
-    let Ok(inst) = yade::locate(yade::Precision::Double, &AdapterOptions::from_env()) else {
-        assert!(std::env::var_os("CI").is_none(), "CI must have YADE");
-        eprintln!("!!! YADE NOT FOUND: launcher test not run (it uses YADE's interpreter)");
+    let Some(inst) = common::yade_here("launcher test (it uses YADE's interpreter)") else {
         return;
     };
     let dir = tempfile::tempdir().unwrap();
@@ -288,9 +284,7 @@ print(open('note').read().strip(), 'yade' in sys.modules)
 /// not give) and runs a step; the control run without the launcher leaves it.
 #[test]
 fn a_launched_yade_leaves_no_directory_in_tmp() {
-    let Ok(inst) = yade::locate(yade::Precision::Double, &AdapterOptions::from_env()) else {
-        assert!(std::env::var_os("CI").is_none(), "CI must have YADE");
-        eprintln!("!!! YADE NOT FOUND: /tmp test not run");
+    let Some(inst) = common::yade_here("/tmp test") else {
         return;
     };
     let dir = tempfile::tempdir().unwrap();
@@ -360,9 +354,7 @@ fn a_crash_is_reported_with_the_stderr_tail() {
 #[test]
 fn a_hung_run_is_killed_and_reported() {
     let setup = cases::load("stack9").unwrap();
-    let Ok(_) = yade::locate(yade::Precision::Double, &AdapterOptions::from_env()) else {
-        assert!(std::env::var_os("CI").is_none(), "CI must have YADE");
-        eprintln!("!!! YADE NOT FOUND: timeout test not run");
+    let Some(_) = common::yade_here("timeout test") else {
         return;
     };
     let a = AdapterOptions {

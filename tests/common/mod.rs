@@ -76,12 +76,11 @@ pub fn metric(s: &Summary, k: &str) -> f64 {
 /// Whether `engine` ("yade" or "liggghts") can run here. In CI a missing engine fails the test
 /// instead; elsewhere the test says loudly that it skips.
 pub fn have(engine: &str, what: &str) -> bool {
-    use crossdem::adapters::{liggghts, yade, AdapterOptions};
-    let opts = AdapterOptions::from_env();
-    let found = match engine {
-        "yade" => yade::locate(yade::Precision::Double, &opts).map(|_| ()),
-        _ => liggghts::locate(&opts).map(|_| ()),
-    };
+    use crossdem::adapters::{liggghts, AdapterOptions};
+    if engine == "yade" {
+        return yade_here(what).is_some();
+    }
+    let found = liggghts::locate(&AdapterOptions::from_env()).map(|_| ());
     match found {
         Ok(()) => true,
         Err(e) => {
@@ -91,6 +90,22 @@ pub fn have(engine: &str, what: &str) -> bool {
                 engine.to_uppercase()
             );
             false
+        }
+    }
+}
+
+/// YADE's double build as the harness finds it, for a test that runs its interpreter itself;
+/// `None` only where YADE is absent, said loudly (the test named `what` is skipped), and never
+/// in CI.
+#[allow(dead_code)]
+pub fn yade_here(what: &str) -> Option<crossdem::adapters::yade::Installation> {
+    use crossdem::adapters::{yade, AdapterOptions};
+    match yade::locate(yade::Precision::Double, &AdapterOptions::from_env()) {
+        Ok(i) => Some(i),
+        Err(e) => {
+            assert!(!in_ci(), "CI must have yade: {e}");
+            eprintln!("!!! YADE NOT FOUND: {what} is SKIPPED here ({e})");
+            None
         }
     }
 }

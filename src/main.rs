@@ -219,7 +219,12 @@ struct RunArgs {
     /// does not run. The output is named crossdem@ENGINE.
     // The values' own help describes the engines run through their scripts, which `--as`
     // does not do: hidden here, named in the text above.
-    #[arg(long = "as", value_enum, value_name = "ENGINE", hide_possible_values = true)]
+    #[arg(
+        long = "as",
+        value_enum,
+        value_name = "ENGINE",
+        hide_possible_values = true
+    )]
     as_engine: Option<External>,
     /// Write the core's final state (positions, radii, masses, velocities, spins) to FILE as
     /// a packing a scene can start from (`[packing] file = "FILE"`); every number round-trips.

@@ -215,10 +215,19 @@ fn the_launcher_runs_a_script_as_python_does_then_removes_yade_s_directory() {
     let dir = tempfile::tempdir().unwrap();
     let (fake, tmp) = (dir.path().join("fake"), dir.path().join("yade-tmp"));
     std::fs::create_dir_all(fake.join("yade")).unwrap();
+    // Shaped as yade's own import: the Omega class in yade.wrapper, then yade.system imported
+    // (which the launcher's audit hook waits for), then O.
     std::fs::write(
         fake.join("yade/__init__.py"),
-        "import os\nclass _O:\n    def tmpFilename(self):\n        \
-         return os.path.join(os.environ['FAKE_YADE_TMP'], 'tmp-0')\nO = _O()\n",
+        "import os, sys, types\nclass _O:\n    def tmpFilename(self):\n        \
+         return os.path.join(os.environ['FAKE_YADE_TMP'], 'tmp-0')\n\
+         w = types.ModuleType('yade.wrapper')\nw.Omega = _O\nsys.modules['yade.wrapper'] = w\n\
+         from yade import system\nO = _O()\n",
+    )
+    .unwrap();
+    std::fs::write(
+        fake.join("yade/system.py"),
+        "import os\nnoted = os.path.exists('note')\n",
     )
     .unwrap();
     let env = [
@@ -260,22 +269,32 @@ fn the_launcher_runs_a_script_as_python_does_then_removes_yade_s_directory() {
     assert_eq!((code, out.trim()), (Some(0), "no yade"));
     assert!(tmp.join("saved").exists());
 
-    // As the harness runs it: the directory is named in the work directory before the script
-    // starts, for a run that a signal or its timeout stops before the launcher's cleanup.
+    // As the harness runs it: the directory is named in the work directory while yade is
+    // still being imported (by the time yade.system is), so before the script starts, for a
+    // run that a signal or its timeout stops before the launcher's cleanup.
     std::fs::remove_dir_all(&tmp).unwrap();
     std::fs::create_dir(&tmp).unwrap();
     let mut noted = env.to_vec();
     noted.push(("CROSSDEM_YADE_OUTSIDE".to_string(), "note".to_string()));
     std::fs::write(
         dir.path().join("n.py"),
-        "import sys
-print(open('note').read().strip(), 'yade' in sys.modules)
-",
+        "import yade.system\nprint(open('note').read().strip(), yade.system.noted)\n",
     )
     .unwrap();
     let (code, out, err) = launch(&inst.python, dir.path(), &noted, "n.py", &[]);
     assert_eq!(code, Some(0), "{err}");
     assert_eq!(out.trim(), format!("{} True", tmp.display()));
+    assert!(!tmp.exists());
+    // A yade that never imports yade.system is named once its import is done.
+    std::fs::write(fake.join("yade/system.py"), "noted = None\n").unwrap();
+    let init = std::fs::read_to_string(fake.join("yade/__init__.py")).unwrap();
+    let init = init.replace("from yade import system\n", "");
+    std::fs::write(fake.join("yade/__init__.py"), init).unwrap();
+    std::fs::remove_file(dir.path().join("note")).unwrap();
+    std::fs::create_dir(&tmp).unwrap();
+    let (code, out, err) = launch(&inst.python, dir.path(), &noted, "n.py", &[]);
+    assert_eq!(code, Some(0), "{err}");
+    assert_eq!(out.trim(), format!("{} None", tmp.display()));
     assert!(!tmp.exists() && !dir.path().join("note.part").exists());
 }
 

@@ -16,17 +16,42 @@ import sys as _crossdem_sys
 _crossdem_sys.argv = _crossdem_sys.argv[1:]
 __file__ = _crossdem_sys.argv[0]
 # A run stopped by a signal or its timeout never reaches the `finally` below. So, when the
-# harness names a file in CROSSDEM_YADE_OUTSIDE, yade is imported before the script (which
-# makes the directory now, and the script's own import a no-op) and the directory is written
-# there, whole, for the harness to remove after the kill. Scripts that do not import yade
-# themselves are not run this way.
+# harness names a file in CROSSDEM_YADE_OUTSIDE, yade is imported before the script (the
+# script's own import is then a no-op) and the directory is written there, whole, for the
+# harness to remove after the kill. Scripts that do not import yade themselves are not run
+# this way. The name is written as soon as it can be had: libyade makes the directory in
+# yade's boot.initialize(), and yade.wrapper's Omega can name it from the moment the package
+# goes on to import yade.system (an audit hook sees that import start), about half-way
+# through the import; if that moment never comes, once the import is done.
 _crossdem_note = _crossdem_os.environ.get("CROSSDEM_YADE_OUTSIDE")
+_crossdem_noted = []
+
+
+def _crossdem_write_note(omega):
+    if _crossdem_noted:
+        return
+    with open(_crossdem_note + ".part", "w") as f:
+        f.write(_crossdem_os.path.dirname(omega().tmpFilename()) + "\n")
+    _crossdem_os.replace(_crossdem_note + ".part", _crossdem_note)
+    _crossdem_noted.append(True)
+
+
+def _crossdem_audit(event, args):
+    # Called for every audited event of the process, for good: it must be cheap and must
+    # never raise into the operation it audits.
+    if _crossdem_noted or event != "import" or args[0] != "yade.system":
+        return
+    try:
+        _crossdem_write_note(_crossdem_sys.modules["yade.wrapper"].Omega)
+    except Exception:
+        pass  # named after the import instead
+
+
 if _crossdem_note:
+    _crossdem_sys.addaudithook(_crossdem_audit)
     import yade as _crossdem_yade
 
-    with open(_crossdem_note + ".part", "w") as _crossdem_file:
-        _crossdem_file.write(_crossdem_os.path.dirname(_crossdem_yade.O.tmpFilename()) + "\n")
-    _crossdem_os.replace(_crossdem_note + ".part", _crossdem_note)
+    _crossdem_write_note(lambda: _crossdem_yade.O)
 try:
     with open(__file__, "rb") as _crossdem_file:
         _crossdem_code = compile(_crossdem_file.read(), __file__, "exec")

@@ -295,6 +295,15 @@ fn the_launcher_runs_a_script_as_python_does_then_removes_yade_s_directory() {
     let (code, out, err) = launch(&inst.python, dir.path(), &noted, "n.py", &[]);
     assert_eq!(code, Some(0), "{err}");
     assert_eq!(out.trim(), format!("{} None", tmp.display()));
+    // A yade that cannot name its directory still runs the script: only the cleanup is lost.
+    std::fs::write(
+        fake.join("yade/__init__.py"),
+        "class _O:\n    def tmpFilename(self):\n        raise RuntimeError('no tmp')\nO = _O()\n",
+    )
+    .unwrap();
+    std::fs::write(dir.path().join("r.py"), "print('ran')\n").unwrap();
+    let (code, out, err) = launch(&inst.python, dir.path(), &noted, "r.py", &[]);
+    assert_eq!((code, out.trim()), (Some(0), "ran"), "{err}");
     assert!(!tmp.exists() && !dir.path().join("note.part").exists());
 }
 

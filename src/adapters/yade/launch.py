@@ -30,8 +30,9 @@ _crossdem_noted = []
 def _crossdem_write_note(omega):
     if _crossdem_noted:
         return
+    name = _crossdem_os.path.dirname(omega().tmpFilename())
     with open(_crossdem_note + ".part", "w") as f:
-        f.write(_crossdem_os.path.dirname(omega().tmpFilename()) + "\n")
+        f.write(name + "\n")
     _crossdem_os.replace(_crossdem_note + ".part", _crossdem_note)
     _crossdem_noted.append(True)
 
@@ -51,7 +52,10 @@ if _crossdem_note:
     _crossdem_sys.addaudithook(_crossdem_audit)
     import yade as _crossdem_yade
 
-    _crossdem_write_note(lambda: _crossdem_yade.O)
+    try:
+        _crossdem_write_note(lambda: _crossdem_yade.O)
+    except Exception:
+        pass  # the run goes on without its cleanup after a kill, never fails for it
 try:
     with open(__file__, "rb") as _crossdem_file:
         _crossdem_code = compile(_crossdem_file.read(), __file__, "exec")

@@ -297,7 +297,23 @@ fn shutdown(sig: i32) -> ! {
 
 /// A whole file written under a partial name and renamed onto `path`, registering nothing: for
 /// the signal's cleanup, which holds the registry (a dead partial is the next run's to sweep).
+/// Flushes everything written to the filesystem that holds `dir` (`syncfs(2)`): one call that
+/// makes a whole directory of files written by [`PartialFile::commit_unsynced`] durable, before
+/// the file that lists them is written.
+pub fn sync_fs(dir: &Path) -> Result<()> {
+    use std::os::fd::AsRawFd;
+    let d = std::fs::File::open(dir).map_err(|e| Error::io(dir, e))?;
+    // SAFETY: syncfs only reads the descriptor, which `d` keeps open across the call.
+    if unsafe { libc::syncfs(d.as_raw_fd()) } != 0 {
+        return Err(Error::io(dir, io::Error::last_os_error()));
+    }
+    Ok(())
+}
+
 fn write_unregistered(path: &Path, text: &str) -> io::Result<()> {
+    // A last write lists files written beside it unsynced (a collection's frames): they are
+    // made durable first, as the writer's own writes of it do.
+    let _ = sync_fs(parent_of(path));
     let partial = partial_path(path);
     let done = std::fs::write(&partial, text).and_then(|()| std::fs::rename(&partial, path));
     if done.is_err() {
@@ -837,10 +853,19 @@ impl PartialFile {
     }
 
     /// Flushes to disk and renames onto the target.
-    pub fn commit(mut self) -> Result<()> {
+    pub fn commit(self) -> Result<()> {
         self.file
             .sync_all()
             .map_err(|e| Error::io(&self.target, e))?;
+        self.commit_unsynced()
+    }
+
+    /// Renames onto the target without flushing first: whole for every reader (and after a
+    /// kill), but not yet durable across a crash of the machine. For one of many files that a
+    /// later write lists and commits, after a [`sync_fs`] of their directory: a ParaView
+    /// collection and its frames. An fsync of each of `drop-damped`'s 80,000 frames took
+    /// 20 s of a 24 s run.
+    pub fn commit_unsynced(mut self) -> Result<()> {
         // Outputs are ordinary files others may read, whatever the umask.
         {
             use std::os::unix::fs::PermissionsExt;

@@ -3,9 +3,11 @@
 //!
 //! ASCII, every number in shortest round-trip form: ParaView reads it as it reads binary, a
 //! reader of our own (the tests) needs no base64 or compression, and a row of a small scene
-//! stays diffable. Each file is written whole or not at all (`trace::write_atomic`), and the
-//! collection is rewritten at most once a second and when the writer is done, so a run that
-//! stops leaves a collection of the frames it finished, never a half-written one.
+//! stays diffable. Each file is written whole or not at all (a partial file and a rename), and
+//! the collection is rewritten at most once a second and when the writer is done, so a run that
+//! stops leaves a collection of the frames it finished, never a half-written one. Frames are not
+//! synced one by one; the collection's write syncs their filesystem first, so after a crash of
+//! the machine the collection on disk names only frames that are on disk.
 
 use crate::error::{Error, Result};
 use nalgebra::Vector3;
@@ -112,7 +114,12 @@ impl Writer {
     pub fn frame(&mut self, f: &Frame) -> Result<()> {
         let name = format!("{}_{:06}.vtp", self.stem, self.frames().len());
         // Written first, listed after: a collection never names a frame not yet whole.
-        write_atomic(&self.dir.join(&name), &polydata(f))?;
+        let path = self.dir.join(&name);
+        let mut file = crate::lifecycle::PartialFile::create(&path)?;
+        use std::io::Write as _;
+        file.write_all(polydata(f).as_bytes())
+            .map_err(|e| Error::io(&path, e))?;
+        file.commit_unsynced()?;
         self.frames().push((f.time, name));
         self.pending = true;
         if self
@@ -129,6 +136,9 @@ impl Writer {
         // Rendered under the lock, written after it (the write registers with the lifecycle,
         // which a signal's cleanup holds while it takes this lock).
         let text = collection(&self.frames());
+        // The collection commits the frames it lists: they were renamed into place unsynced,
+        // and one sync of their filesystem makes them all durable before it names them.
+        crate::lifecycle::sync_fs(&self.dir)?;
         write_atomic(&collection_path(&self.dir, &self.stem), &text)?;
         self.written_at = Some(Instant::now());
         self.pending = false;

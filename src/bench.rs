@@ -17,7 +17,7 @@
 //! [`LIGGGHTS_BOUND`] for LIGGGHTS).
 
 use crate::adapters::{liggghts, yade, AdapterOptions, PlainRun};
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::run::{run_core, Engine, RunOptions};
 use crate::scene::Setup;
 use std::time::Duration;
@@ -530,9 +530,25 @@ fn overhead(setup: &Setup, rows: &[Row], plain: Option<&Plain>) -> String {
     s
 }
 
-/// Loads a case or scene and cuts it.
-pub fn setup_for(case: &str, steps: u64) -> Result<Setup> {
-    Ok(cut(&crate::cases::load(case)?, steps))
+/// Steps a bench runs when `--steps` is not given, or the scene's own steps if fewer.
+pub const DEFAULT_STEPS: u64 = 10_000;
+
+/// Loads a case or scene and cuts it to `steps` (default [`DEFAULT_STEPS`] or fewer). More steps
+/// than the scene has are refused rather than silently cut to its length: a table that says
+/// 5,000 steps when 10⁸ were asked for would be read as the run that was asked for.
+pub fn setup_for(case: &str, steps: Option<u64>) -> Result<Setup> {
+    let setup = crate::cases::load(case)?;
+    let steps = match steps {
+        None => DEFAULT_STEPS.min(setup.steps),
+        Some(n) if (1..=setup.steps).contains(&n) => n,
+        Some(n) => {
+            return Err(Error::Usage(format!(
+                "--steps: must be 1 to {} for `{}` (its duration over its dt), got {n}",
+                setup.steps, setup.name
+            )))
+        }
+    };
+    Ok(cut(&setup, steps))
 }
 
 #[cfg(test)]
@@ -554,6 +570,21 @@ mod tests {
         }
     }
 
+    /// A bench runs the steps asked for or refuses: never fewer without a word.
+    #[test]
+    fn steps_beyond_the_scene_are_refused_and_the_default_fits_the_scene() {
+        assert_eq!(setup_for("lattice", None).unwrap().steps, 5000);
+        assert_eq!(setup_for("biaxial", None).unwrap().steps, DEFAULT_STEPS);
+        assert_eq!(setup_for("lattice", Some(5000)).unwrap().steps, 5000);
+        for n in [0, 5001, u64::MAX] {
+            let e = setup_for("lattice", Some(n)).unwrap_err().to_string();
+            assert!(
+                e.contains("--steps") && e.contains("1 to 5000") && e.contains(&format!("got {n}")),
+                "{e}"
+            );
+        }
+    }
+
     fn line<'a>(table: &'a str, lead: &str) -> &'a str {
         table
             .lines()
@@ -566,7 +597,7 @@ mod tests {
     /// verdict is on the median of the rounds' generated/plain ratios.
     #[test]
     fn rounds_give_medians_and_per_round_ratios() {
-        let setup = setup_for("lattice", 100).unwrap();
+        let setup = setup_for("lattice", Some(100)).unwrap();
         let mut rows = Vec::new();
         for (k, (core, lig, two, gen, pl)) in [
             (1.0, 1.5, Some(1.0), 3.0, 2.0),
@@ -621,7 +652,7 @@ mod tests {
     /// One round prints as it always has: no range column, "run once".
     #[test]
     fn one_round_prints_no_range() {
-        let setup = setup_for("lattice", 100).unwrap();
+        let setup = setup_for("lattice", Some(100)).unwrap();
         let rows = vec![
             row("crossdem", 1, false, 0, Some(1.0)),
             row("crossdem", 2, false, 0, Some(0.6)),

@@ -372,9 +372,10 @@ struct BenchArgs {
     /// Case name or path to a .toml scene.
     #[arg(default_value = "biaxial")]
     case: String,
-    /// Steps every configuration runs.
-    #[arg(long, default_value_t = 10000)]
-    steps: u64,
+    /// Steps every configuration runs, 1 to the scene's own (default: 10,000, or the scene's
+    /// own steps if fewer).
+    #[arg(long)]
+    steps: Option<u64>,
     /// Engines to include (default: all three), comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "crossdem,liggghts,yade", value_parser = runnable())]
     engines: Vec<Engine>,
@@ -823,9 +824,6 @@ fn cmd_bench(args: BenchArgs) -> Result<ExitCode, Error> {
         timeout,
         repeat,
     } = args;
-    if steps == 0 {
-        return Err(Error::Usage("--steps: must be at least 1".into()));
-    }
     if !(1..=MAX_REPEAT).contains(&repeat) {
         return Err(Error::Usage(format!(
             "--repeat: must be 1 to {MAX_REPEAT}, got {repeat}"

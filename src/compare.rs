@@ -64,15 +64,65 @@ pub fn align(a: &Trace, b: &Trace) -> Alignment {
     }
 }
 
-fn align_exact(a: &Trace, b: &Trace) -> Alignment {
-    let (ta, tb) = (a.time(), b.time());
+/// Two times are the same sample when they agree to 1e-9 of the smaller sampling interval.
+fn time_tolerance(ta: &[f64], tb: &[f64]) -> f64 {
     let step = |t: &[f64]| {
         t.windows(2)
             .map(|w| w[1] - w[0])
             .filter(|d| *d > 0.0)
             .fold(f64::INFINITY, f64::min)
     };
-    let tol = 1e-9 * step(ta).min(step(tb)).min(1.0);
+    1e-9 * step(ta).min(step(tb)).min(1.0)
+}
+
+/// Where a trace's time column is unusable for alignment: the first row (1-based, counting the
+/// header as row 1, as an editor shows it) whose time is not finite or not after the one before.
+pub fn bad_time(t: &[f64]) -> Option<(usize, f64)> {
+    t.iter().enumerate().find_map(|(i, &x)| {
+        let ok = x.is_finite() && (i == 0 || x > t[i - 1]);
+        (!ok).then_some((i + 2, x))
+    })
+}
+
+/// A trace that does not reach across the span compared.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Shortfall {
+    /// 0 for `a`, 1 for `b`.
+    pub which: usize,
+    /// The times the trace has, and the span it was compared over (s).
+    pub has: (f64, f64),
+    pub span: (f64, f64),
+}
+
+/// The traces that do not cover the span compared: from the earlier start to the later end of
+/// the two, clipped to `window`. Rows are compared only where both traces have them, so a trace
+/// cut short (a killed run, a truncated file) would otherwise pass on the part it kept.
+pub fn shortfalls(a: &Trace, b: &Trace, window: Option<(f64, f64)>) -> Vec<Shortfall> {
+    let (ta, tb) = (a.time(), b.time());
+    let (Some(fa), Some(la), Some(fb), Some(lb)) = (ta.first(), ta.last(), tb.first(), tb.last())
+    else {
+        return Vec::new();
+    };
+    let (mut lo, mut hi) = (fa.min(*fb), la.max(*lb));
+    if let Some((w0, w1)) = window {
+        (lo, hi) = (lo.max(w0), hi.min(w1));
+    }
+    let tol = time_tolerance(ta, tb);
+    [(fa, la), (fb, lb)]
+        .into_iter()
+        .enumerate()
+        .filter(|(_, (f, l))| **f > lo + tol || **l < hi - tol)
+        .map(|(which, (f, l))| Shortfall {
+            which,
+            has: (*f, *l),
+            span: (lo, hi),
+        })
+        .collect()
+}
+
+fn align_exact(a: &Trace, b: &Trace) -> Alignment {
+    let (ta, tb) = (a.time(), b.time());
+    let tol = time_tolerance(ta, tb);
     let mut pairs = Vec::new();
     let (mut i, mut j) = (0, 0);
     while i < ta.len() && j < tb.len() {
@@ -233,6 +283,39 @@ mod tests {
         let clean = trace(0.1, 5, |t| t);
         let al = align(&a, &clean);
         assert!(first_exceeding(&a, &clean, &al, "x", None, &nan_bound, 1.0).is_some());
+    }
+
+    /// A trace cut short, or one that starts late, is named against the span compared; the
+    /// window clips that span, and traces that cover it are not named.
+    #[test]
+    fn a_trace_that_stops_early_or_starts_late_falls_short_of_the_span() {
+        let whole = trace(0.1, 11, |t| t);
+        let cut = trace(0.1, 6, |t| t);
+        assert!(shortfalls(&whole, &whole, None).is_empty());
+        // Decimated to the same ends: no shortfall.
+        assert!(shortfalls(&whole, &trace(0.5, 3, |t| t), None).is_empty());
+        let s = shortfalls(&whole, &cut, None);
+        assert_eq!(s.len(), 1, "{s:?}");
+        assert_eq!((s[0].which, s[0].has.1), (1, 0.5));
+        assert!((s[0].span.1 - 1.0).abs() < 1e-12);
+        assert_eq!(shortfalls(&cut, &whole, None)[0].which, 0);
+        // Inside the window both have every row; past it the cut one falls short again.
+        assert!(shortfalls(&whole, &cut, Some((0.0, 0.45))).is_empty());
+        assert_eq!(shortfalls(&whole, &cut, Some((0.2, 0.8))).len(), 1);
+        let mut late = Trace::new(&[("t".into(), "s".into()), ("x".into(), "m".into())]);
+        for k in 3..11 {
+            late.push_row(&[k as f64 * 0.1, 0.0]);
+        }
+        assert_eq!(shortfalls(&whole, &late, None)[0].which, 1);
+    }
+
+    #[test]
+    fn a_time_column_must_be_finite_and_increasing() {
+        assert_eq!(bad_time(&[0.0, 0.1, 0.2]), None);
+        assert_eq!(bad_time(&[0.0, 0.1, 0.1]), Some((4, 0.1)));
+        assert_eq!(bad_time(&[0.0, 0.2, 0.1]), Some((4, 0.1)));
+        assert!(bad_time(&[f64::NAN, 0.1]).is_some_and(|(row, _)| row == 2));
+        assert!(bad_time(&[0.0, f64::INFINITY]).is_some());
     }
 
     fn trace(dt: f64, n: usize, f: impl Fn(f64) -> f64) -> Trace {

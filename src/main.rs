@@ -735,6 +735,17 @@ fn cmd_compare(args: CompareArgs) -> Result<ExitCode, Error> {
     }
     let ta = crossdem::trace::Trace::read_csv(&a)?;
     let tb = crossdem::trace::Trace::read_csv(&b)?;
+    for (path, t) in [(&a, &ta), (&b, &tb)] {
+        if let Some((row, x)) = crossdem::compare::bad_time(t.time()) {
+            return Err(Error::Trace {
+                path: path.clone(),
+                message: format!(
+                    "row {row}: time {x} is not finite or not after the row before; a trace's \
+                     times must increase"
+                ),
+            });
+        }
+    }
     let al = align(&ta, &tb);
     let exact = al.pairs.len();
     if exact == 0 {
@@ -743,6 +754,16 @@ fn cmd_compare(args: CompareArgs) -> Result<ExitCode, Error> {
             a.display(),
             b.display()
         )));
+    }
+    let t_a = ta.time();
+    if let Some((lo, hi)) = window {
+        if !al.pairs.iter().any(|&(i, _)| t_a[i] >= lo && t_a[i] <= hi) {
+            return Err(Error::Usage(format!(
+                "--window: no row of both traces has {lo} ≤ t ≤ {hi} s (they share t = {} to {} s)",
+                t_a[al.pairs[0].0],
+                t_a[al.pairs[exact - 1].0]
+            )));
+        }
     }
     let names: Vec<String> = if columns.is_empty() {
         ta.names()
@@ -766,6 +787,24 @@ fn cmd_compare(args: CompareArgs) -> Result<ExitCode, Error> {
     } else {
         outln!("{exact} rows at common times");
     }
+    let mut failed = 0;
+    let checked = abs.is_some() || rel.is_some();
+    for gap in crossdem::compare::shortfalls(&ta, &tb, window) {
+        let (path, label) = [(&a, "A"), (&b, "B")][gap.which];
+        outln!(
+            "{}: {label} ({}) has t = {} to {} s of the {} to {} s compared: cut short, or \
+             another run; rows are compared only where both traces have them",
+            if checked { "FAIL" } else { "note" },
+            path.display(),
+            gap.has.0,
+            gap.has.1,
+            gap.span.0,
+            gap.span.1
+        );
+        if checked {
+            failed += 1;
+        }
+    }
     outln!(
         "{:<28} {:>13} {:>13} {:>13} {:>13}  verdict",
         "column",
@@ -774,7 +813,6 @@ fn cmd_compare(args: CompareArgs) -> Result<ExitCode, Error> {
         "rms",
         "scale"
     );
-    let mut failed = 0;
     for n in &names {
         let Some(d) = column_diff(&ta, &tb, &al, n, window) else {
             return Err(Error::Usage(format!("column `{n}` is not in both traces")));

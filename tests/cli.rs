@@ -361,6 +361,51 @@ fn compare_reports_per_column_and_exits_1_over_tolerance() {
     assert_eq!(o.status.code(), Some(2));
 }
 
+/// A trace cut short agrees with the whole one on every row it kept: compared only there, it
+/// passed. Now the missing span is a failed check when bounds are given, a note when not; a
+/// window the traces do not reach, and a time column that does not increase, are errors.
+#[test]
+fn compare_fails_a_trace_cut_short_instead_of_passing_the_rows_it_kept() {
+    let dir = tempfile::tempdir().unwrap();
+    let whole = Path::new(env!("CARGO_MANIFEST_DIR")).join("reference/drop-damped/yade/trace.csv");
+    let text_of = std::fs::read_to_string(&whole).unwrap();
+    let lines: Vec<&str> = text_of.lines().collect();
+    let cut = dir.path().join("cut.csv");
+    std::fs::write(&cut, lines[..lines.len() / 2].join("\n") + "\n").unwrap();
+    let (w, c) = (whole.to_str().unwrap(), cut.to_str().unwrap());
+    let o = crossdem(&["compare", w, w, "--rel", "1e-12"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    for (a, b, label) in [(w, c, "B"), (c, w, "A")] {
+        let o = crossdem(&["compare", a, b, "--rel", "1e-12"]);
+        let t = text(&o);
+        assert_eq!(o.status.code(), Some(1), "{t}");
+        assert!(t.contains(&format!("FAIL: {label} ({c})")), "{t}");
+        // Every column still passes on the rows both have: the failure is the missing span.
+        assert!(!t.contains("FAIL (first"), "{t}");
+        let o = crossdem(&["compare", a, b]);
+        assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+        assert!(
+            text(&o).contains(&format!("note: {label} ({c})")),
+            "{}",
+            text(&o)
+        );
+    }
+    // Over a window the cut trace covers, it is whole.
+    let o = crossdem(&["compare", w, c, "--rel", "1e-12", "--window", "0,0.1"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let o = crossdem(&["compare", w, w, "--rel", "1e-12", "--window", "50,60"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("--window: no row"), "{}", text(&o));
+    // A time column that goes back is refused, naming the file and the row.
+    let back = dir.path().join("back.csv");
+    let mut rows = lines.clone();
+    rows.swap(3, 4);
+    std::fs::write(&back, rows.join("\n") + "\n").unwrap();
+    let o = crossdem(&["compare", w, back.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("back.csv: row 5"), "{}", text(&o));
+}
+
 #[test]
 fn an_external_only_flag_refuses_the_core_and_lists_what_it_accepts() {
     // `--as`, `generate --engine` and `refresh-references --engines` need an engine outside

@@ -1247,7 +1247,7 @@ fn html(title: &str, report: &str, plots: &[String]) -> String {
 }
 
 fn finish(opts: &Options, o: Outcome) -> Result<Outcome> {
-    std::fs::create_dir_all(&opts.out).map_err(|e| Error::io(&opts.out, e))?;
+    crate::lifecycle::make_dir(&opts.out)?;
     let path = opts.out.join("diff.txt");
     write_file(&path, o.report.as_bytes())?;
     Ok(o)
@@ -1560,7 +1560,7 @@ fn reduce(
     let text = toml::to_string(&file)
         .map_err(|e| Error::Usage(format!("diff: cannot write the reduced scene: {e}")))?;
     let path = opts.out.join("reduced.toml");
-    std::fs::create_dir_all(&opts.out).map_err(|e| Error::io(&opts.out, e))?;
+    crate::lifecycle::make_dir(&opts.out)?;
     let header = format!(
         "# Written by `crossdem diff {} {a} {b}`: the spheres one step before they part.\n",
         setup.name

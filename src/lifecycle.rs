@@ -812,6 +812,24 @@ fn sweep_once(dir: &Path) {
     }
 }
 
+/// Makes output folder `dir` and its parents. Where a path component is a file, the error
+/// names that component ("out: exists and is not a directory") rather than the folder asked
+/// for with the bare "File exists" that `create_dir_all` gives.
+pub fn make_dir(dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| {
+        let file = dir
+            .ancestors()
+            .find(|p| std::fs::metadata(p).is_ok_and(|m| !m.is_dir()));
+        match file {
+            Some(f) => Error::io(
+                f,
+                io::Error::other("exists and is not a directory (an output folder goes there)"),
+            ),
+            None => Error::io(dir, e),
+        }
+    })
+}
+
 /// A file being written under its partial name beside `target`, renamed onto it by
 /// [`PartialFile::commit`] and removed if dropped uncommitted (or on a signal).
 pub struct PartialFile {
@@ -824,7 +842,7 @@ pub struct PartialFile {
 impl PartialFile {
     pub fn create(target: &Path) -> Result<PartialFile> {
         let dir = parent_of(target);
-        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+        make_dir(dir)?;
         sweep_once(dir);
         let partial = partial_path(target);
         let (file, reg) = Registration::with(|| {
@@ -834,7 +852,8 @@ impl PartialFile {
                 .open(&partial)?;
             Ok((f, Item::Partial(partial.clone())))
         })
-        .map_err(|e| Error::io(dir, e))?;
+        // The file asked for, not its folder: "/proc: No such file" read as if /proc were gone.
+        .map_err(|e| Error::io(target, e))?;
         Ok(PartialFile {
             file,
             partial,
@@ -924,7 +943,7 @@ impl OutputSet {
             ));
         }
         let dir = parent_of(target);
-        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+        make_dir(dir)?;
         sweep_partials(dir, 0);
         let staging = partial_path(target);
         let ((), reg) = Registration::with(|| {
@@ -1035,7 +1054,7 @@ pub struct DirLock {
 /// Locks `dir` (creating it) through `dir/.crossdem.lock`, or refuses at once with
 /// [`Error::Busy`] naming the holder; then removes what dead runs left in it.
 pub fn lock_dir(dir: &Path) -> Result<DirLock> {
-    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    make_dir(dir)?;
     let path = dir.join(LOCK_FILE);
     let io_err = |e| Error::io(&path, e);
     // A lock file is unlinked by its holder at the end, so the one opened may be gone by the

@@ -420,10 +420,17 @@ fn main() -> ExitCode {
         // The reader of our output has gone (`crossdem cases | head -1`): nothing is wrong.
         Err(Error::BrokenPipe) => ExitCode::SUCCESS,
         Err(e) => {
-            errln!("crossdem: error: {e}");
+            let mut shown = e.to_string();
+            errln!("crossdem: error: {shown}");
+            // Most messages already end with their cause ("out: File exists"): a cause is
+            // printed only if it says something the lines above do not.
             let mut src = std::error::Error::source(&e);
             while let Some(s) = src {
-                errln!("  caused by: {s}");
+                let cause = s.to_string();
+                if !shown.contains(&cause) {
+                    errln!("  caused by: {cause}");
+                    shown.push_str(&cause);
+                }
                 src = s.source();
             }
             ExitCode::from(2)

@@ -406,6 +406,48 @@ fn compare_fails_a_trace_cut_short_instead_of_passing_the_rows_it_kept() {
     assert!(text(&o).contains("back.csv: row 5"), "{}", text(&o));
 }
 
+/// An output folder whose path runs through a file names that file, once: it said
+/// "afile: File exists (os error 17)" and then the same cause again.
+#[test]
+fn an_output_folder_in_the_way_of_a_file_names_the_file_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("afile");
+    std::fs::write(&file, "mine").unwrap();
+    let f = file.to_str().unwrap();
+    let below = file.join("x/y");
+    let vtk = dir.path().join("views");
+    for args in [
+        vec!["run", "drop-elastic", "-q", "--out", f],
+        vec![
+            "run",
+            "drop-elastic",
+            "-q",
+            "--out",
+            below.to_str().unwrap(),
+        ],
+        vec!["verify", "drop-elastic", "--out", f],
+        vec![
+            "run",
+            "drop-elastic",
+            "-q",
+            "--out",
+            vtk.to_str().unwrap(),
+            "--vtk",
+            f,
+        ],
+    ] {
+        let o = crossdem(&args);
+        let t = text(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {t}");
+        assert!(
+            t.contains(&format!("{f}: exists and is not a directory")),
+            "{args:?}: {t}"
+        );
+        assert!(!t.contains("caused by"), "{args:?}: {t}");
+    }
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), "mine");
+}
+
 #[test]
 fn an_external_only_flag_refuses_the_core_and_lists_what_it_accepts() {
     // `--as`, `generate --engine` and `refresh-references --engines` need an engine outside

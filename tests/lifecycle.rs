@@ -7,6 +7,7 @@
 //! runs for minutes, interrupted after it started. Where an engine is absent they say so
 //! loudly and skip; under `CI` a missing engine fails. The fake-engine tests need only `sh`.
 
+mod common;
 use crossdem::adapters::{liggghts, yade, AdapterOptions};
 use std::collections::BTreeSet;
 use std::os::unix::fs::PermissionsExt;
@@ -435,12 +436,7 @@ fn a_yade_timeout_leaves_nothing_in_tmp() {
     ];
     let text = output_of(crossdem(&args, &[]));
     assert!(text.contains("engine hung: killed after 8 s"), "{text}");
-    let kept = text
-        .split("work files kept in ")
-        .nth(1)
-        .and_then(|r| r.split(')').next())
-        .unwrap_or_else(|| panic!("no kept work directory named: {text}"));
-    let workdir = PathBuf::from(kept);
+    let workdir = common::kept_work_dir(&text);
     let note = workdir.join(crossdem::lifecycle::OUTSIDE_FILE);
     let named = std::fs::read_to_string(&note).unwrap_or_else(|e| panic!("{text}\n{e}"));
     let yade_tmp = PathBuf::from(named.trim());

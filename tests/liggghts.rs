@@ -530,13 +530,7 @@ fn a_hung_mpi_run_leaves_no_rank_behind() {
         Err(e) => e.to_string(),
     };
     assert!(e.contains("hung") && e.contains("`stack9`"), "{e}");
-    let kept = e
-        .split("(work files kept in ")
-        .nth(1)
-        .and_then(|r| r.split(')').next())
-        .map(PathBuf::from)
-        .unwrap_or_else(|| panic!("no kept directory in: {e}"));
-    let kept = kept.canonicalize().unwrap();
+    let kept = common::kept_work_dir(&e).canonicalize().unwrap();
     let mut alive = Vec::new();
     for p in std::fs::read_dir("/proc").unwrap().flatten() {
         if p.file_name().to_string_lossy().parse::<u32>().is_err() {

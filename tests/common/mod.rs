@@ -177,3 +177,14 @@ pub fn holds_declared(
     }
     n
 }
+
+/// The work directory a kept run names in its message ("… (work files kept in DIR)"): an
+/// engine's timeout or failure with `--keep`, or a signal's stop line.
+pub fn kept_work_dir(message: &str) -> PathBuf {
+    message
+        .split("work files kept in ")
+        .nth(1)
+        .and_then(|r| r.split([')', ';', '\n']).next())
+        .map(|d| PathBuf::from(d.trim()))
+        .unwrap_or_else(|| panic!("no kept work directory named in: {message}"))
+}

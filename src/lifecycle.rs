@@ -506,18 +506,24 @@ fn kill_tree(t: &Targets, not_reaped: &[i32]) -> Vec<(i32, String)> {
             }
         }
     };
+    // Done when each is gone from the process table, not when each is a zombie: a zombie
+    // shows as one in /proc a moment before its new parent (crossdem, after the engine that
+    // started it died) can collect it, and one left then is init's for good where init does
+    // not reap (measured: an `orted` left in 2 of 4 SIGTERMs of a live LIGGGHTS run). Those
+    // another waiter collects need only be dead.
+    let pending = |pid: &i32| match stat_of(&pid.to_string()) {
+        None => false,
+        Some(s) if not_reaped.contains(pid) => !s.zombie,
+        Some(_) => true,
+    };
     let deadline = Instant::now() + KILL_PATIENCE;
     loop {
         reap();
-        let alive = held
-            .keys()
-            .any(|p| stat_of(&p.to_string()).is_some_and(|s| !s.zombie));
-        if !alive || Instant::now() > deadline {
+        if !held.keys().any(pending) || Instant::now() > deadline {
             break;
         }
-        std::thread::sleep(Duration::from_millis(5));
+        std::thread::sleep(Duration::from_millis(2));
     }
-    reap();
     held.into_iter().collect()
 }
 

@@ -283,6 +283,16 @@ fn assert_old_set_whole(out: &Path, engine: &str) {
 fn assert_all_gone(engine: &[Proc], workdir: &Path) {
     let left: Vec<&Proc> = engine.iter().filter(|p| alive(p)).collect();
     assert!(left.is_empty(), "engine processes still running: {left:?}");
+    // Reaped too: crossdem is its descendants' subreaper, and one it leaves unreaped becomes a
+    // zombie of init, which on a machine whose init does not reap (a container's) stays for good.
+    let unreaped: Vec<&Proc> = engine
+        .iter()
+        .filter(|p| stat(p.pid).is_some_and(|q| q.start == p.start))
+        .collect();
+    assert!(
+        unreaped.is_empty(),
+        "engine processes killed but never reaped (zombies): {unreaped:?}"
+    );
     let groups: BTreeSet<i32> = engine.iter().map(|p| p.pgid).collect();
     let procs = all_procs();
     let strays: Vec<&Proc> = procs

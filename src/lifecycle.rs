@@ -890,7 +890,17 @@ impl PartialFile {
     /// later write lists and commits, after a [`sync_fs`] of their directory: a ParaView
     /// collection and its frames. An fsync of each of `drop-damped`'s 80,000 frames took
     /// 20 s of a 24 s run.
-    pub fn commit_unsynced(mut self) -> Result<()> {
+    pub fn commit_unsynced(self) -> Result<()> {
+        self.commit_unsynced_then(|| ())
+    }
+
+    /// [`PartialFile::commit_unsynced`], and `listed` run after the rename in the same hold of
+    /// the lifecycle's lock: a signal's cleanup, which holds that lock, sees the file renamed
+    /// and listed, or neither. (Listed after the lock, a frame renamed just before a Ctrl-C was
+    /// on disk but missing from the collection the cleanup wrote: once in a full test run
+    /// under load, once the frames no longer waited for an fsync each.) `listed` must not
+    /// wait on anything a signal's cleanup holds beyond `try_lock`s.
+    pub fn commit_unsynced_then(mut self, listed: impl FnOnce()) -> Result<()> {
         // Outputs are ordinary files others may read, whatever the umask.
         {
             use std::os::unix::fs::PermissionsExt;
@@ -901,7 +911,10 @@ impl PartialFile {
         let reg = self.reg.take().expect("committed once");
         let (partial, target) = (self.partial.clone(), self.target.clone());
         reg.release_with(|| match std::fs::rename(&partial, &target) {
-            Ok(()) => Ok(()),
+            Ok(()) => {
+                listed();
+                Ok(())
+            }
             Err(e) => {
                 let _ = std::fs::remove_file(&partial);
                 Err(Error::io(&target, e))

@@ -113,14 +113,21 @@ impl Writer {
     /// writer) writes the rest.
     pub fn frame(&mut self, f: &Frame) -> Result<()> {
         let name = format!("{}_{:06}.vtp", self.stem, self.frames().len());
-        // Written first, listed after: a collection never names a frame not yet whole.
+        // Written first, listed after: a collection never names a frame not yet whole. Listed
+        // in the rename's hold of the lifecycle's lock, so that a signal's cleanup never finds
+        // a frame on disk that its collection does not list.
         let path = self.dir.join(&name);
         let mut file = crate::lifecycle::PartialFile::create(&path)?;
         use std::io::Write as _;
         file.write_all(polydata(f).as_bytes())
             .map_err(|e| Error::io(&path, e))?;
-        file.commit_unsynced()?;
-        self.frames().push((f.time, name));
+        let frames = &self.frames;
+        file.commit_unsynced_then(|| {
+            frames
+                .lock()
+                .unwrap_or_else(PoisonError::into_inner)
+                .push((f.time, name))
+        })?;
         self.pending = true;
         if self
             .written_at

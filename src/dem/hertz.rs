@@ -8,7 +8,7 @@
 
 use super::energy::ContactEnergy;
 use super::state::{
-    follow_normal, previous_point_velocity, spring_dissipation, Geometry, History, Kinematics,
+    follow_normal, previous_point_velocity, settle_tangential, Geometry, History, Kinematics,
     Response, StepContext,
 };
 use crate::contact::PairParams;
@@ -100,22 +100,19 @@ pub(super) fn evaluate(
         // What the spring's energy did that its force's work did not (the stiffness changing
         // under a held elongation or force) lands in the slip term with the slider's: the two
         // engines' springs are not potentials of δ, and the balance stays closed this way.
-        let e_new = 0.5 * ks * th.s.norm_squared();
-        let total = spring_dissipation(th, ft, e_new, v_prev, vt, ctx.work_dt);
-        let by_dashpot = if damped {
-            -0.5 * (th.dash_prev.dot(&v_prev) + dash.dot(&vt)) * ctx.work_dt
-        } else {
-            0.0
-        };
-        energy.el_tangential = e_new;
-        energy.diss_tangential_dashpot = by_dashpot;
-        energy.diss_tangential_slip = total - by_dashpot;
-        th.f_prev = ft;
-        th.dash_prev = dash;
-        th.e_prev = e_new;
+        let (ta, tb) = settle_tangential(
+            th,
+            ks,
+            ft,
+            (dash, damped),
+            (v_prev, vt),
+            g,
+            ctx.work_dt,
+            &mut energy,
+        );
         force_b += ft;
-        torque_b += (-g.arm_b * n).cross(&ft);
-        torque_a += (g.arm_a * n).cross(&(-ft));
+        torque_b += tb;
+        torque_a += ta;
     }
 
     h.n_prev = n;

@@ -2,7 +2,7 @@
 //! tangential → rolling, each slot taking explicit values from the one before.
 
 use super::energy::ContactEnergy;
-use super::state::{follow_normal, previous_point_velocity, spring_dissipation};
+use super::state::{follow_normal, previous_point_velocity, settle_tangential, spring_dissipation};
 pub use super::state::{Geometry, History, Kick, Kinematics, Response, SpringHistory, StepContext};
 use crate::contact::{PairLaw, PairParams};
 use crate::scene::RollingHistory;
@@ -120,22 +120,19 @@ fn linear<const CN: bool, const TANGENTIAL: bool, const ROLLING: bool, const CS:
             th.s = -ft / t.ks;
             dash = V3::zeros();
         }
-        let e_new = 0.5 * t.ks * th.s.norm_squared();
-        let total = spring_dissipation(th, ft, e_new, v_prev, vt, ctx.work_dt);
-        let by_dashpot = if damped {
-            -0.5 * (th.dash_prev.dot(&v_prev) + dash.dot(&vt)) * ctx.work_dt
-        } else {
-            0.0
-        };
-        energy.el_tangential = e_new;
-        energy.diss_tangential_dashpot = by_dashpot;
-        energy.diss_tangential_slip = total - by_dashpot;
-        th.f_prev = ft;
-        th.dash_prev = dash;
-        th.e_prev = e_new;
+        let (ta, tb) = settle_tangential(
+            th,
+            t.ks,
+            ft,
+            (dash, damped),
+            (v_prev, vt),
+            g,
+            ctx.work_dt,
+            &mut energy,
+        );
         force_b += ft;
-        torque_b += (-g.arm_b * n).cross(&ft);
-        torque_a += (g.arm_a * n).cross(&(-ft));
+        torque_b += tb;
+        torque_a += ta;
     }
 
     // Rolling spring and slider (Iwashita–Oda), acting on the relative rolling of a on b.

@@ -178,6 +178,39 @@ pub(super) fn spring_dissipation(
         - (e_new - h.e_prev)
 }
 
+/// What a tangential spring–slider books once its force `ft` (of which `dash` is the dashpot's
+/// part, zero unless `damped`) and its elongation are settled, alike in both laws: its energy
+/// terms, its history for the next step, and the torques of `ft` on a and on b. `ks` is the
+/// spring's stiffness at this step, `v_prev` and `vt` the rates at the previous and the new
+/// contact point ([`spring_dissipation`]).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)] // the slot's values, each used once; a struct would only rename them
+pub(super) fn settle_tangential(
+    th: &mut SpringHistory,
+    ks: f64,
+    ft: V3,
+    (dash, damped): (V3, bool),
+    (v_prev, vt): (V3, V3),
+    g: &Geometry,
+    work_dt: f64,
+    energy: &mut ContactEnergy,
+) -> (V3, V3) {
+    let e_new = 0.5 * ks * th.s.norm_squared();
+    let total = spring_dissipation(th, ft, e_new, v_prev, vt, work_dt);
+    let by_dashpot = if damped {
+        -0.5 * (th.dash_prev.dot(&v_prev) + dash.dot(&vt)) * work_dt
+    } else {
+        0.0
+    };
+    energy.el_tangential = e_new;
+    energy.diss_tangential_dashpot = by_dashpot;
+    energy.diss_tangential_slip = total - by_dashpot;
+    th.f_prev = ft;
+    th.dash_prev = dash;
+    th.e_prev = e_new;
+    ((g.arm_a * g.n).cross(&(-ft)), (-g.arm_b * g.n).cross(&ft))
+}
+
 /// The relative velocity of the previous step's contact point under this step's velocities:
 /// the previous tangential force lies in the previous tangent plane, so projecting the
 /// velocity on the new one (or moving its levers to the new overlap) drops work of order

@@ -219,14 +219,16 @@ fn shutdown(sig: i32) -> ! {
     let (mut dirs, mut partials, mut locks) = (0, 0, 0);
     let mut kept = Vec::new();
     for item in reg.items.values() {
+        if let Item::WorkDir { path, .. } = item {
+            // An engine's own directory outside the work directory goes, kept or not.
+            remove_outside(path);
+        }
         match item {
             Item::WorkDir { path, keep: true } => {
-                remove_outside(path);
                 let _ = std::fs::remove_file(path.join(OWNER_FILE));
                 kept.push(path.display().to_string());
             }
             Item::WorkDir { path, keep: false } => {
-                remove_outside(path);
                 if std::fs::remove_dir_all(path).is_ok() {
                     dirs += 1;
                 }

@@ -150,7 +150,8 @@ fn control_characters_in_values_are_escaped() {
 #[test]
 fn a_file_ending_after_the_equals_sign_says_so() {
     let e = refused(&format!("{VALID}description = "));
-    assert_eq!(e.field, "(top level)");
+    // The parser gives no path; the key is read off the line, under its table.
+    assert!(e.field.ends_with("description"), "{e}");
     assert!(e.message.contains("the file ends where a value"), "{e}");
     assert!(e.message.contains("(line 31)"), "{e}");
     // Cut in the middle of a line, the message quotes the line.

@@ -112,6 +112,7 @@ pub fn parse_file(text: &str, path: &Path) -> Result<SceneFile, SceneError> {
         let field = e.path().to_string();
         let inner = e.into_inner();
         let span = inner.span();
+        let at = span.as_ref().map(|s| s.start);
         let line_of = |at: usize| text[..at.min(text.len())].matches('\n').count() + 1;
         let location = span
             .clone()
@@ -135,14 +136,101 @@ pub fn parse_file(text: &str, path: &Path) -> Result<SceneFile, SceneError> {
                 None => "invalid TOML".into(),
             };
         }
+        // A value the TOML parser itself refuses (an integer beyond 64 bits, a string left
+        // open, a key given twice) comes without a path; the key is then read off the line.
+        let field = if field == "." || field.is_empty() {
+            at.and_then(|at| key_at(text, at))
+                .unwrap_or_else(|| "(top level)".into())
+        } else {
+            field
+        };
         SceneError {
             file: path.to_path_buf(),
-            field: if field == "." || field.is_empty() {
-                "(top level)".into()
-            } else {
-                text::one_line_field(&field)
-            },
+            field: text::one_line_field(&field),
             message: format!("{message}{location}"),
         }
     })
+}
+
+/// The dotted key at byte `at` of a scene's text, read from the text itself: the table header
+/// above its line (an array of tables' `[[name]]` counted to its index) and the bare key before
+/// that line's `=`. `None` where the line has no `key =` (a table header, a line inside a
+/// multi-line array), and the error stays at the top level with its line number.
+fn key_at(text: &str, at: usize) -> Option<String> {
+    let at = at.min(text.len());
+    let start = text[..at].rfind('\n').map_or(0, |k| k + 1);
+    let line = text[start..].lines().next().unwrap_or("");
+    let bare = |k: &str| {
+        let parts: Vec<&str> = k.split('.').map(str::trim).collect();
+        parts
+            .iter()
+            .all(|p| {
+                !p.is_empty()
+                    && p.chars()
+                        .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+            })
+            .then(|| parts.join("."))
+    };
+    let key = bare(line.split_once('=')?.0.trim())?;
+    // Header lines start `[` then a key character; an array continued on its own line
+    // (`[0.0, 1.0],`, `["a", "b"]`) does not.
+    let header = |l: &str| {
+        let t = l.trim_start();
+        let (open, close) = if t.starts_with("[[") {
+            ("[[", "]]")
+        } else {
+            ("[", "]")
+        };
+        let inner = t.strip_prefix(open)?.split(close).next()?;
+        let first = inner.trim_start().chars().next()?;
+        (first.is_ascii_alphabetic() || first == '_')
+            .then(|| bare(inner.trim()).map(|n| (open.len() == 2, n)))
+            .flatten()
+    };
+    let mut seen: std::collections::HashMap<String, usize> = Default::default();
+    let mut table = None;
+    for l in text[..start].lines() {
+        if let Some((array, name)) = header(l) {
+            table = Some(if array {
+                let n = seen.entry(name.clone()).or_insert(0);
+                *n += 1;
+                format!("{name}[{}]", *n - 1)
+            } else {
+                name
+            });
+        }
+    }
+    Some(match table {
+        Some(t) => format!("{t}.{key}"),
+        None => key,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::key_at;
+
+    /// The key under its table, an array of tables counted to its index; lines that are not
+    /// `key = …` (a header, an array continued on its own line) name nothing.
+    #[test]
+    fn a_parse_error_s_key_is_read_off_its_line() {
+        let text = "version = 1\n[[materials]]\nname = \"a\"\n[[materials]]\nname = \"b\"\n\
+                    density = 1e99999\n[time]\ndt = 1e-4\nbetween = [\n  [\"a\", \"b\"],\n]\n\
+                    [output]\nevery = 99999999999999999999\n";
+        let at = |needle: &str| text.find(needle).unwrap();
+        assert_eq!(key_at(text, at("1\n")).as_deref(), Some("version"));
+        assert_eq!(
+            key_at(text, at("1e99999")).as_deref(),
+            Some("materials[1].density")
+        );
+        assert_eq!(key_at(text, at("1e-4")).as_deref(), Some("time.dt"));
+        // Inside a multi-line array: no `key =` on the line, and the `[` line is no header.
+        assert_eq!(key_at(text, at("[\"a\"")), None);
+        assert_eq!(
+            key_at(text, at("9999999999")).as_deref(),
+            Some("output.every")
+        );
+        assert_eq!(key_at(text, at("[time]")), None);
+        assert_eq!(key_at("a b = 1\n", 0), None);
+    }
 }

@@ -51,10 +51,16 @@ pub const OWNER_FILE: &str = ".crossdem-owner";
 /// work directory however the run ends, its signal and timeout included, and only while
 /// empty: [`remove_outside`].
 pub const OUTSIDE_FILE: &str = ".crossdem-outside";
+/// Present in a work directory while its YADE launcher is importing yade and has not yet
+/// written [`OUTSIDE_FILE`]: libyade may have made its directory, and nobody knows its name.
+pub const OUTSIDE_PENDING_FILE: &str = ".crossdem-outside.pending";
 
 /// How long a kill may take to freeze the processes it finds, then to see them gone: the
 /// bound on a clean exit after a signal.
 const KILL_PATIENCE: Duration = Duration::from_secs(2);
+/// How long a kill lets a YADE launcher run on to name its directory ([`OUTSIDE_PENDING_FILE`]):
+/// it takes 0.03 s unloaded, from libyade's `mkdtemp` to the name.
+const NAMING_PATIENCE: Duration = Duration::from_secs(5);
 
 enum Item {
     Engine {
@@ -438,8 +444,72 @@ struct Targets {
 /// then kills them all and waits until they are gone. Returns (pid, command) of each.
 /// `not_reaped` are children whose exit status someone else collects.
 fn kill_tree(t: &Targets, not_reaped: &[i32]) -> Vec<(i32, String)> {
-    let me = std::process::id() as i32;
     let mut held: BTreeMap<i32, String> = BTreeMap::new();
+    freeze(t, &mut held);
+    // A YADE launcher caught between libyade's making its directory and its naming it would
+    // leave the directory behind, unnamed (measured: a SIGINT 0.40–0.45 s into `run
+    // drop-elastic --engine yade` left one each time). Frozen, nothing can enter that window
+    // unseen; so the frozen ones run on until the name is written, then are frozen again.
+    let naming = || t.dirs.iter().any(|d| d.join(OUTSIDE_PENDING_FILE).exists());
+    if !held.is_empty() && naming() {
+        signal_all(&held, libc::SIGCONT);
+        let deadline = Instant::now() + NAMING_PATIENCE;
+        let running = |pid: &i32| stat_of(&pid.to_string()).is_some_and(|s| !s.zombie);
+        while naming() && held.keys().any(running) && Instant::now() < deadline {
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        signal_all(&held, libc::SIGSTOP);
+        freeze(t, &mut held);
+    }
+    for &pid in held.keys() {
+        // SAFETY: kill(2) on a process of this run; no memory is touched.
+        unsafe {
+            libc::kill(pid, libc::SIGKILL);
+        }
+    }
+    for &g in &t.pgids {
+        // SAFETY: kill(2) on a process group this run started.
+        unsafe {
+            libc::kill(-g, libc::SIGKILL);
+        }
+    }
+    // An orphan handed to crossdem (the subreaper), or the engine itself after a signal, is
+    // crossdem's to collect: left unreaped it would show as a zombie of init after the exit.
+    let reap = || {
+        for &pid in held.keys() {
+            if !not_reaped.contains(&pid) {
+                // SAFETY: waitpid(2) on one pid, without a status pointer.
+                unsafe {
+                    libc::waitpid(pid, std::ptr::null_mut(), libc::WNOHANG);
+                }
+            }
+        }
+    };
+    // Done when each is gone from the process table, not when each is a zombie: a zombie
+    // shows as one in /proc a moment before its new parent (crossdem, after the engine that
+    // started it died) can collect it, and one left then is init's for good where init does
+    // not reap (measured: an `orted` left in 2 of 4 SIGTERMs of a live LIGGGHTS run). Those
+    // another waiter collects need only be dead.
+    let pending = |pid: &i32| match stat_of(&pid.to_string()) {
+        None => false,
+        Some(s) if not_reaped.contains(pid) => !s.zombie,
+        Some(_) => true,
+    };
+    let deadline = Instant::now() + KILL_PATIENCE;
+    loop {
+        reap();
+        if !held.keys().any(pending) || Instant::now() > deadline {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    held.into_iter().collect()
+}
+
+/// Stops (SIGSTOP) every target process not yet in `held`, rescanning until a scan finds
+/// no new one (or [`KILL_PATIENCE`] is spent), and adds each to `held`.
+fn freeze(t: &Targets, held: &mut BTreeMap<i32, String>) {
+    let me = std::process::id() as i32;
     let start = Instant::now();
     loop {
         let procs = processes();
@@ -484,49 +554,15 @@ fn kill_tree(t: &Targets, not_reaped: &[i32]) -> Vec<(i32, String)> {
             break;
         }
     }
+}
+
+fn signal_all(held: &BTreeMap<i32, String>, sig: i32) {
     for &pid in held.keys() {
-        // SAFETY: as above.
+        // SAFETY: kill(2) on a process of this run; no memory is touched.
         unsafe {
-            libc::kill(pid, libc::SIGKILL);
+            libc::kill(pid, sig);
         }
     }
-    for &g in &t.pgids {
-        // SAFETY: kill(2) on a process group this run started.
-        unsafe {
-            libc::kill(-g, libc::SIGKILL);
-        }
-    }
-    // An orphan handed to crossdem (the subreaper), or the engine itself after a signal, is
-    // crossdem's to collect: left unreaped it would show as a zombie of init after the exit.
-    let reap = || {
-        for &pid in held.keys() {
-            if !not_reaped.contains(&pid) {
-                // SAFETY: waitpid(2) on one pid, without a status pointer.
-                unsafe {
-                    libc::waitpid(pid, std::ptr::null_mut(), libc::WNOHANG);
-                }
-            }
-        }
-    };
-    // Done when each is gone from the process table, not when each is a zombie: a zombie
-    // shows as one in /proc a moment before its new parent (crossdem, after the engine that
-    // started it died) can collect it, and one left then is init's for good where init does
-    // not reap (measured: an `orted` left in 2 of 4 SIGTERMs of a live LIGGGHTS run). Those
-    // another waiter collects need only be dead.
-    let pending = |pid: &i32| match stat_of(&pid.to_string()) {
-        None => false,
-        Some(s) if not_reaped.contains(pid) => !s.zombie,
-        Some(_) => true,
-    };
-    let deadline = Instant::now() + KILL_PATIENCE;
-    loop {
-        reap();
-        if !held.keys().any(pending) || Instant::now() > deadline {
-            break;
-        }
-        std::thread::sleep(Duration::from_millis(2));
-    }
-    held.into_iter().collect()
 }
 
 /// A started engine: its process group is registered until the guard is finished.

@@ -455,6 +455,66 @@ fn a_yade_timeout_leaves_nothing_in_tmp() {
     assert!(!yade_tmp.exists(), "yade's {} left", yade_tmp.display());
 }
 
+/// A YADE run stopped after libyade has made its directory but before the launcher has named
+/// it (the 0.03 s of yade's import between the two, where a SIGINT 0.40–0.45 s into a run
+/// landed) leaves nothing either: the kill lets the launcher name it first. A stand-in yade
+/// holds that window open for 1.5 s, across the run's 1 s timeout, with its directory in the
+/// temporary directory crossdem is given.
+#[test]
+fn a_yade_stopped_before_it_names_its_directory_leaves_nothing() {
+    let Some(inst) = common::yade_here("naming-window test (it uses YADE's interpreter)") else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let (fake, tmp) = (dir.path().join("fake"), dir.path().join("tmp"));
+    std::fs::create_dir_all(fake.join("yade")).unwrap();
+    std::fs::create_dir(&tmp).unwrap();
+    let tmp = tmp.canonicalize().unwrap();
+    std::fs::write(
+        fake.join("yade/__init__.py"),
+        "import os, sys, time, types\n\
+         made = os.path.join(os.environ['FAKE_YADE_TMP'], 'yade-fake')\n\
+         os.mkdir(made)\n\
+         time.sleep(1.5)\n\
+         class _O:\n    def tmpFilename(self):\n        return os.path.join(made, 'tmp-0')\n\
+         w = types.ModuleType('yade.wrapper')\nw.Omega = _O\nsys.modules['yade.wrapper'] = w\n\
+         from yade import system\nO = _O()\ntime.sleep(60)\n",
+    )
+    .unwrap();
+    std::fs::write(fake.join("yade/system.py"), "").unwrap();
+    let args = [
+        "run",
+        "drop-elastic",
+        "--engine",
+        "yade",
+        "--timeout",
+        "1",
+        "-q",
+        "--out",
+    ];
+    let out = dir.path().join("out");
+    let mut args = args.to_vec();
+    args.push(out.to_str().unwrap());
+    let text = output_of(crossdem(
+        &args,
+        &[
+            ("CROSSDEM_YADE_PYTHON", &inst.python),
+            ("CROSSDEM_YADE_MODULES", &fake),
+            ("TMPDIR", &tmp),
+            ("FAKE_YADE_TMP", &tmp),
+        ],
+    ));
+    assert!(text.contains("engine hung: killed after 1 s"), "{text}");
+    let left: Vec<_> = std::fs::read_dir(&tmp)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert!(
+        left.is_empty(),
+        "left in the temporary directory: {left:?}\n{text}"
+    );
+}
+
 #[test]
 fn sigint_stops_a_live_yade_run_and_cleans_up() {
     if engine_here("yade", false) {

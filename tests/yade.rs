@@ -284,7 +284,7 @@ fn the_launcher_runs_a_script_as_python_does_then_removes_yade_s_directory() {
     let (code, out, err) = launch(&inst.python, dir.path(), &noted, "n.py", &[]);
     assert_eq!(code, Some(0), "{err}");
     assert_eq!(out.trim(), format!("{} True", tmp.display()));
-    assert!(!tmp.exists());
+    assert!(!tmp.exists() && !dir.path().join("note.pending").exists());
     // A yade that never imports yade.system is named once its import is done.
     std::fs::write(fake.join("yade/system.py"), "noted = None\n").unwrap();
     let init = std::fs::read_to_string(fake.join("yade/__init__.py")).unwrap();
@@ -305,6 +305,8 @@ fn the_launcher_runs_a_script_as_python_does_then_removes_yade_s_directory() {
     let (code, out, err) = launch(&inst.python, dir.path(), &noted, "r.py", &[]);
     assert_eq!((code, out.trim()), (Some(0), "ran"), "{err}");
     assert!(!tmp.exists() && !dir.path().join("note.part").exists());
+    // However the naming ended, its pending mark (which makes a kill wait) is gone with it.
+    assert!(!dir.path().join("note.pending").exists());
 }
 
 /// The real thing: the directory libyade makes at import is gone after a launched run, which

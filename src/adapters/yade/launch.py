@@ -35,6 +35,14 @@ def _crossdem_write_note(omega):
         f.write(name + "\n")
     _crossdem_os.replace(_crossdem_note + ".part", _crossdem_note)
     _crossdem_noted.append(True)
+    _crossdem_unpend()
+
+
+def _crossdem_unpend():
+    try:
+        _crossdem_os.remove(_crossdem_note + ".pending")
+    except OSError:
+        pass
 
 
 def _crossdem_audit(event, args):
@@ -49,13 +57,24 @@ def _crossdem_audit(event, args):
 
 
 if _crossdem_note:
-    _crossdem_sys.addaudithook(_crossdem_audit)
-    import yade as _crossdem_yade
-
+    # Between libyade making the directory and the name being written, a kill would leave
+    # it with nobody knowing its name. So the pending file says "naming in progress" from
+    # before the import until the name is written (or cannot be), and a harness stopping the
+    # run lets it get that far first (src/lifecycle.rs, `kill_tree`).
     try:
-        _crossdem_write_note(lambda: _crossdem_yade.O)
-    except Exception:
-        pass  # the run goes on without its cleanup after a kill, never fails for it
+        open(_crossdem_note + ".pending", "w").close()
+    except OSError:
+        pass  # as below: only the cleanup after a kill is at stake
+    try:
+        _crossdem_sys.addaudithook(_crossdem_audit)
+        import yade as _crossdem_yade
+
+        try:
+            _crossdem_write_note(lambda: _crossdem_yade.O)
+        except Exception:
+            pass  # the run goes on without its cleanup after a kill, never fails for it
+    finally:
+        _crossdem_unpend()
 try:
     with open(__file__, "rb") as _crossdem_file:
         _crossdem_code = compile(_crossdem_file.read(), __file__, "exec")

@@ -84,6 +84,47 @@ pub fn bad_time(t: &[f64]) -> Option<(usize, f64)> {
     })
 }
 
+/// Why two traces cannot be compared at all (as against a comparison that fails).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Unfit {
+    /// Trace `which` (0 for `a`, 1 for `b`) has at `row` ([`bad_time`]'s) a time `t` that is
+    /// not finite or not after the one before: the alignment assumes increasing times.
+    Time { which: usize, row: usize, t: f64 },
+    /// No row of one lies at a time the other has, or inside the other's times.
+    NoOverlap,
+    /// The window holds none of the rows the two share; `shared` is the span they do.
+    EmptyWindow {
+        window: (f64, f64),
+        shared: (f64, f64),
+    },
+}
+
+/// Aligns two traces for a comparison over `window` (all their rows without one), once what
+/// the alignment and a verdict need holds: each time column finite and increasing, some rows
+/// in common, and at least one of them in the window. Without the last, every bound would pass
+/// on nothing compared.
+pub fn aligned(a: &Trace, b: &Trace, window: Option<(f64, f64)>) -> Result<Alignment, Unfit> {
+    for (which, t) in [a.time(), b.time()].into_iter().enumerate() {
+        if let Some((row, t)) = bad_time(t) {
+            return Err(Unfit::Time { which, row, t });
+        }
+    }
+    let al = align(a, b);
+    let t = a.time();
+    let (Some(first), Some(last)) = (al.pairs.first(), al.pairs.last()) else {
+        return Err(Unfit::NoOverlap);
+    };
+    if let Some((lo, hi)) = window {
+        if !al.pairs.iter().any(|&(i, _)| t[i] >= lo && t[i] <= hi) {
+            return Err(Unfit::EmptyWindow {
+                window: (lo, hi),
+                shared: (t[first.0], t[last.0]),
+            });
+        }
+    }
+    Ok(al)
+}
+
 /// A trace that does not reach across the span compared.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Shortfall {
@@ -316,6 +357,45 @@ mod tests {
         assert_eq!(bad_time(&[0.0, 0.2, 0.1]), Some((4, 0.1)));
         assert!(bad_time(&[f64::NAN, 0.1]).is_some_and(|(row, _)| row == 2));
         assert!(bad_time(&[0.0, f64::INFINITY]).is_some());
+    }
+
+    /// What makes two traces unfit to compare is found before any column is: a time column
+    /// that goes back on either side, no common rows, and a window holding none of them.
+    #[test]
+    fn traces_that_cannot_be_compared_say_why() {
+        let whole = trace(0.1, 11, |t| t);
+        assert!(aligned(&whole, &whole, None).is_ok_and(|al| al.pairs.len() == 11));
+        let mut back = trace(0.1, 4, |t| t);
+        back.push_row(&[0.2, 0.0]);
+        assert_eq!(
+            aligned(&whole, &back, None).unwrap_err(),
+            Unfit::Time {
+                which: 1,
+                row: 6,
+                t: 0.2
+            }
+        );
+        assert!(matches!(
+            aligned(&back, &whole, None),
+            Err(Unfit::Time { which: 0, .. })
+        ));
+        let mut later = Trace::new(&[("t".into(), "s".into()), ("x".into(), "m".into())]);
+        for k in 0..3 {
+            later.push_row(&[5.0 + k as f64, 0.0]);
+        }
+        assert_eq!(aligned(&whole, &later, None).unwrap_err(), Unfit::NoOverlap);
+        let cut = trace(0.1, 6, |t| t);
+        assert!(aligned(&whole, &cut, Some((0.2, 0.8))).is_ok());
+        match aligned(&whole, &cut, Some((0.7, 0.9))).unwrap_err() {
+            Unfit::EmptyWindow { window, shared } => {
+                assert_eq!(window, (0.7, 0.9));
+                assert!(
+                    shared.0 == 0.0 && (shared.1 - 0.5).abs() < 1e-12,
+                    "{shared:?}"
+                );
+            }
+            other => panic!("{other:?}"),
+        }
     }
 
     fn trace(dt: f64, n: usize, f: impl Fn(f64) -> f64) -> Trace {

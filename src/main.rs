@@ -724,7 +724,7 @@ fn cmd_compare(args: CompareArgs) -> Result<ExitCode, Error> {
         rel,
         window,
     } = args;
-    use crossdem::compare::{align, column_diff, first_exceeding, Bound};
+    use crossdem::compare::{aligned, column_diff, first_exceeding, Bound, Unfit};
     let abs = bound_arg("--abs", abs)?;
     let rel = bound_arg("--rel", rel)?;
     // The same T0,T1 that `diff --window` takes (clap's two-value form rejected the
@@ -742,36 +742,27 @@ fn cmd_compare(args: CompareArgs) -> Result<ExitCode, Error> {
     }
     let ta = crossdem::trace::Trace::read_csv(&a)?;
     let tb = crossdem::trace::Trace::read_csv(&b)?;
-    for (path, t) in [(&a, &ta), (&b, &tb)] {
-        if let Some((row, x)) = crossdem::compare::bad_time(t.time()) {
-            return Err(Error::Trace {
-                path: path.clone(),
-                message: format!(
-                    "row {row}: time {x} is not finite or not after the row before; a trace's \
-                     times must increase"
-                ),
-            });
-        }
-    }
-    let al = align(&ta, &tb);
-    let exact = al.pairs.len();
-    if exact == 0 {
-        return Err(Error::Usage(format!(
+    let al = aligned(&ta, &tb, window).map_err(|why| match why {
+        Unfit::Time { which, row, t } => Error::Trace {
+            path: [&a, &b][which].clone(),
+            message: format!(
+                "row {row}: time {t} is not finite or not after the row before; a trace's \
+                 times must increase"
+            ),
+        },
+        Unfit::NoOverlap => Error::Usage(format!(
             "{} and {} do not overlap in time",
             a.display(),
             b.display()
-        )));
-    }
-    let t_a = ta.time();
-    if let Some((lo, hi)) = window {
-        if !al.pairs.iter().any(|&(i, _)| t_a[i] >= lo && t_a[i] <= hi) {
-            return Err(Error::Usage(format!(
-                "--window: no row of both traces has {lo} ≤ t ≤ {hi} s (they share t = {} to {} s)",
-                t_a[al.pairs[0].0],
-                t_a[al.pairs[exact - 1].0]
-            )));
-        }
-    }
+        )),
+        Unfit::EmptyWindow {
+            window: (lo, hi),
+            shared: (s0, s1),
+        } => Error::Usage(format!(
+            "--window: no row of both traces has {lo} ≤ t ≤ {hi} s (they share t = {s0} to {s1} s)"
+        )),
+    })?;
+    let exact = al.pairs.len();
     let names: Vec<String> = if columns.is_empty() {
         ta.names()
             .into_iter()

@@ -136,13 +136,39 @@ pub fn parse_file(text: &str, path: &Path) -> Result<SceneFile, SceneError> {
                 None => "invalid TOML".into(),
             };
         }
-        // A value the TOML parser itself refuses (an integer beyond 64 bits, a string left
-        // open, a key given twice) comes without a path; the key is then read off the line.
-        let field = if field == "." || field.is_empty() {
-            at.and_then(|at| key_at(text, at))
-                .unwrap_or_else(|| "(top level)".into())
+        let top = field == "." || field.is_empty();
+        // A missing key is named by serde at the table that lacks it, with that table's span:
+        // the field is the table's path and the key, never what the table's first line holds.
+        let missing = inner
+            .message()
+            .strip_prefix("missing field `")
+            .and_then(|rest| rest.split_once('`'))
+            .map(|(key, _)| key.to_string());
+        let location = if missing.is_some() {
+            String::new()
         } else {
-            field
+            location
+        };
+        if missing.is_some() {
+            // serde's span is the table's: at the top level that is the whole file.
+            message = if top {
+                "required, but missing".into()
+            } else {
+                format!(
+                    "required, but missing (in the table at line {})",
+                    line_of(at.unwrap_or(0))
+                )
+            };
+        }
+        let field = match missing {
+            Some(key) if top => key,
+            Some(key) => format!("{field}.{key}"),
+            // A value the TOML parser itself refuses (an integer beyond 64 bits, a string left
+            // open, a key given twice) comes without a path; the key is then read off the line.
+            None if top => at
+                .and_then(|at| key_at(text, at))
+                .unwrap_or_else(|| "(top level)".into()),
+            None => field,
         };
         SceneError {
             file: path.to_path_buf(),

@@ -273,6 +273,46 @@ fn check_refuses_a_misspelt_quantity_with_the_known_names() {
     }
 }
 
+/// Each case's outputs go to OUT/<name>/ beside the report files, so `verify` refuses, before
+/// any run, a case named as a report file (its folder took `report.html`'s place, and the run
+/// ended in "Is a directory" after every case had run) and two cases of one name (each
+/// overwrote the other's traces while the report showed both).
+#[test]
+fn verify_refuses_cases_whose_folders_would_collide() {
+    let dir = tempfile::tempdir().unwrap();
+    let case = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/drop-elastic.toml"),
+    )
+    .unwrap();
+    let named = |name: &str, file: &str| {
+        let text = case.replacen("name = \"drop-elastic\"", &format!("name = \"{name}\""), 1);
+        assert_ne!(text, case);
+        let path = dir.path().join(file);
+        std::fs::write(&path, text).unwrap();
+        path.to_str().unwrap().to_string()
+    };
+    let out = dir.path().join("out");
+    let out = out.to_str().unwrap();
+    let report = named("report.html", "r.toml");
+    let o = crossdem(&["verify", &report, "--out", out]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let t = text(&o);
+    assert!(
+        t.contains("r.toml: field `name`: `report.html` is the name of a file"),
+        "{t}"
+    );
+    let (a, b) = (named("twin", "a.toml"), named("twin", "b.toml"));
+    for args in [[a.as_str(), b.as_str()], ["drop-elastic", "drop-elastic"]] {
+        let o = crossdem(&["verify", args[0], args[1], "--out", out]);
+        assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+        let t = text(&o);
+        assert!(t.contains("is given twice") && t.contains(args[1]), "{t}");
+    }
+    // Refused before any run: nothing but the (released) lock's folder was made.
+    let left: Vec<_> = std::fs::read_dir(out).unwrap().collect();
+    assert!(left.is_empty(), "{left:?}");
+}
+
 #[test]
 fn an_unwritable_output_is_an_error_and_leaves_nothing_half_written() {
     let dir = tempfile::tempdir().unwrap();

@@ -33,14 +33,16 @@ use std::path::Path;
 /// Writes `report.html`, `report.md`, `summary.json`, `junit.xml` and `verify.json` into `out`
 /// (created if missing), each atomically (a temporary file renamed into place).
 pub fn write_all(out: &Path, report: &VerifyReport) -> Result<()> {
-    write_atomic(&out.join("report.html"), html::render(report).as_bytes())?;
-    write_atomic(&out.join("report.md"), markdown::render(report).as_bytes())?;
+    // Named where `verify` refuses cases of these names, so the two cannot drift apart.
+    let [html_file, md_file, summary_file, junit_file, json_file] = crate::verify::REPORT_FILES;
+    write_atomic(&out.join(html_file), html::render(report).as_bytes())?;
+    write_atomic(&out.join(md_file), markdown::render(report).as_bytes())?;
     let json = serde_json::to_string_pretty(&VerifySummary::from_report(report))
         .expect("the summary serialises");
-    write_atomic(&out.join("summary.json"), format!("{json}\n").as_bytes())?;
-    write_atomic(&out.join("junit.xml"), junit::render(report).as_bytes())?;
+    write_atomic(&out.join(summary_file), format!("{json}\n").as_bytes())?;
+    write_atomic(&out.join(junit_file), junit::render(report).as_bytes())?;
     write_atomic(
-        &out.join("verify.json"),
+        &out.join(json_file),
         console::verify_json(report).as_bytes(),
     )?;
     Ok(())

@@ -234,20 +234,64 @@ fn exact(setup: &Setup, core: &Obtained) -> Obtained {
 }
 
 /// Runs one case and checks its plan; writes each run's outputs under `out/<case>/`.
+/// The files `verify` writes into its output folder beside the cases' folders
+/// (`report::write_all`). A case's folder is named as the case, so no case may be named as
+/// one of these: its outputs would take the report's place, or the report theirs.
+pub const REPORT_FILES: [&str; 5] = [
+    "report.html",
+    "report.md",
+    "summary.json",
+    "junit.xml",
+    "verify.json",
+];
+
+/// Loads every case before any runs, so that a bad scene stops `verify` at once rather than
+/// after the others' runs, and so that two cases that would write one folder are refused: two
+/// scene files of one name, or one case given twice, would each overwrite the other's traces
+/// while the report showed both.
+fn load_cases(names: &[String], limits: &crate::resources::Limits) -> Result<Vec<Setup>> {
+    let mut given: BTreeMap<String, &str> = BTreeMap::new();
+    let mut setups = Vec::with_capacity(names.len());
+    for n in names {
+        let setup = cases::load_with(n, limits)?;
+        if REPORT_FILES.contains(&setup.name.as_str()) {
+            return Err(crate::error::SceneError {
+                file: setup.source.clone(),
+                field: "name".into(),
+                message: format!(
+                    "`{}` is the name of a file `verify` writes beside the cases' folders ({}); \
+                     a case's outputs go to a folder of its name, so choose another",
+                    setup.name,
+                    REPORT_FILES.join(", ")
+                ),
+            }
+            .into());
+        }
+        if let Some(first) = given.insert(setup.name.clone(), n) {
+            return Err(crate::Error::Usage(format!(
+                "case `{}` is given twice ({first} and {n}): each case's outputs go to \
+                 OUT/{}/, so the cases of one verify need different names",
+                setup.name, setup.name
+            )));
+        }
+        setups.push(setup);
+    }
+    Ok(setups)
+}
+
 fn verify_case(
-    name: &str,
+    setup: &Setup,
     out: &Path,
     opts: &RunOptions,
     references: &Path,
     wanted: &[EngineId],
 ) -> Result<CaseResult> {
-    let setup = cases::load_with(name, &opts.limits)?;
     let dir = crate::lifecycle::confined(out, &setup.name)?;
-    let plan = plan(&setup, wanted);
-    let (trace, summary) = match run::run_core(&setup, opts) {
+    let plan = plan(setup, wanted);
+    let (trace, summary) = match run::run_core(setup, opts) {
         Ok(core) => core,
         // The core failing one case (a diverging run) is that case's error; the others go on.
-        Err(e) => return Ok(failed_case(&setup, plan, &e.to_string())),
+        Err(e) => return Ok(failed_case(setup, plan, &e.to_string())),
     };
     run::write_outputs(&dir, &trace, &summary)?;
     let core = Obtained {
@@ -264,12 +308,12 @@ fn verify_case(
     // The drop solution's trace is shown beside the others whenever analytic is wanted.
     let mut needed = plan.engines.clone();
     let analytic_wanted = wanted.is_empty() || wanted.contains(&EngineId::Analytic);
-    if drop_params(&setup).is_ok() && analytic_wanted && !needed.contains(&EngineId::Analytic) {
+    if drop_params(setup).is_ok() && analytic_wanted && !needed.contains(&EngineId::Analytic) {
         needed.insert(0, EngineId::Analytic);
     }
     needed.sort_by_key(|e| (*e != EngineId::Analytic, e.to_string()));
     for e in needed {
-        let got = obtain(&setup, e, &core, opts, references);
+        let got = obtain(setup, e, &core, opts, references);
         match &got {
             Ok(o) if !o.trace.is_empty() => {
                 run::write_outputs(&dir, &o.trace, &o.summary)?;
@@ -283,7 +327,7 @@ fn verify_case(
     let checks = plan
         .checks
         .iter()
-        .map(|t| check_planned(&setup, t, &sides, opts))
+        .map(|t| check_planned(setup, t, &sides, opts))
         .collect();
     Ok(CaseResult {
         case: setup.name.clone(),
@@ -417,6 +461,7 @@ pub fn verify(
     } else {
         names.to_vec()
     };
+    let setups = load_cases(&names, &opts.limits)?;
     // Independent cases run in parallel; each case's own engines run one after another.
     let bar = if opts.progress && std::io::IsTerminal::is_terminal(&std::io::stderr()) {
         let pb = indicatif::ProgressBar::new(names.len() as u64);
@@ -433,12 +478,12 @@ pub fn verify(
         progress: false,
         ..opts.clone()
     };
-    let results: Vec<Result<CaseResult>> = names
+    let results: Vec<Result<CaseResult>> = setups
         .par_iter()
-        .map(|name| {
-            let r = verify_case(name, out, &inner, references, &wanted);
+        .map(|setup| {
+            let r = verify_case(setup, out, &inner, references, &wanted);
             bar.inc(1);
-            bar.set_message(name.clone());
+            bar.set_message(setup.name.clone());
             r
         })
         .collect();

@@ -303,8 +303,6 @@ fn shutdown(sig: i32) -> ! {
     unsafe { libc::_exit(code) }
 }
 
-/// A whole file written under a partial name and renamed onto `path`, registering nothing: for
-/// the signal's cleanup, which holds the registry (a dead partial is the next run's to sweep).
 /// Flushes everything written to the filesystem that holds `dir` (`syncfs(2)`): one call that
 /// makes a whole directory of files written by [`PartialFile::commit_unsynced`] durable, before
 /// the file that lists them is written.
@@ -318,6 +316,8 @@ pub fn sync_fs(dir: &Path) -> Result<()> {
     Ok(())
 }
 
+/// A whole file written under a partial name and renamed onto `path`, registering nothing: for
+/// the signal's cleanup, which holds the registry (a dead partial is the next run's to sweep).
 fn write_unregistered(path: &Path, text: &str) -> io::Result<()> {
     // A last write lists files written beside it unsynced (a collection's frames): they are
     // made durable first, as the writer's own writes of it do.

@@ -356,11 +356,12 @@ pub fn table(setup: &Setup, rows: &[Row], plain: Option<&Plain>) -> String {
             let (l, b) = (t.loop_s?, b.loop_s?);
             (b > 0.0).then(|| l / b)
         });
-        let looped = looped.map_or("-".to_string(), |l| format!("{l:.2}"));
+        let looped = looped.map_or("-".to_string(), seconds);
         let loop_ratio = loop_ratio.map_or("-".to_string(), |x| format!("{x:.2}"));
         let mut line = format!(
-            "{engine:<10} {workers:>2} {unit:<7} {w:>8.2} {rate:>20.4e} {ratio:>22} {looped:>10} \
-             {loop_ratio:>19}"
+            "{engine:<10} {workers:>2} {unit:<7} {:>8} {rate:>20.4e} {ratio:>22} {looped:>10} \
+             {loop_ratio:>19}",
+            seconds(w)
         );
         if rounds > 1 {
             let (lo, hi) = walls
@@ -368,7 +369,7 @@ pub fn table(setup: &Setup, rows: &[Row], plain: Option<&Plain>) -> String {
                 .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
                     (a.min(x), b.max(x))
                 });
-            line.push_str(&format!("   {lo:.2}–{hi:.2}"));
+            line.push_str(&format!("   {}–{}", seconds(lo), seconds(hi)));
             if let Some(f) = failures.first() {
                 let k = failures.len();
                 line.push_str(&format!(" ({k} of {rounds} runs failed: {f})"));
@@ -386,6 +387,17 @@ pub fn table(setup: &Setup, rows: &[Row], plain: Option<&Plain>) -> String {
     }
     s.push_str(&overhead(setup, rows, plain));
     s
+}
+
+/// A time in s for the tables: two decimals from 1 s up (as the docs quote them), three
+/// significant digits below, so that a short run's 3 ms does not print as "0.00" beside a
+/// ratio computed from it.
+fn seconds(x: f64) -> String {
+    if !(x.is_finite() && x > 0.0) || x >= 1.0 {
+        return format!("{x:.2}");
+    }
+    let digits = (2 - x.log10().floor() as i64).clamp(2, 9) as usize;
+    format!("{x:.digits$}")
 }
 
 fn unit(engine: &str) -> &'static str {
@@ -475,12 +487,16 @@ fn overhead(setup: &Setup, rows: &[Row], plain: Option<&Plain>) -> String {
                         (pc > 0.0).then(|| gc / pc)
                     });
                     let cpu = match (cpu(&g), cpu(&p), cpu_ratio) {
-                        (Some(gc), Some(pc), Some(cr)) => format!("{gc:.2} / {pc:.2} = {cr:.2}"),
+                        (Some(gc), Some(pc), Some(cr)) => {
+                            format!("{} / {} = {cr:.2}", seconds(gc), seconds(pc))
+                        }
                         _ => "-".into(),
                     };
                     let _ = writeln!(
                         s,
-                        "{lead} {gw:>11.2} {pw:>10.2} {ratio:>16.2}  {verdict:<21} {cpu}"
+                        "{lead} {:>11} {:>10} {ratio:>16.2}  {verdict:<21} {cpu}",
+                        seconds(gw),
+                        seconds(pw)
                     );
                 }
                 (gw, pw, _) => {
@@ -554,6 +570,15 @@ pub fn setup_for(case: &str, steps: Option<u64>) -> Result<Setup> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn short_times_keep_three_significant_digits() {
+        assert_eq!(seconds(3.1749), "3.17");
+        assert_eq!(seconds(12.0), "12.00");
+        assert_eq!(seconds(0.42), "0.420");
+        assert_eq!(seconds(0.0031234), "0.00312");
+        assert_eq!(seconds(0.0), "0.00");
+    }
 
     fn row(engine: &str, workers: usize, plain: bool, round: usize, wall: Option<f64>) -> Row {
         Row {

@@ -71,7 +71,11 @@ enum Item {
         keep: bool,
     },
     Partial(PathBuf),
-    Lock(PathBuf),
+    /// A lock file, and the folders its lock made ([`DirLock`]).
+    Lock {
+        path: PathBuf,
+        made: Vec<PathBuf>,
+    },
     /// A file a run keeps whole in memory and writes now and then ([`write_on_signal`]).
     LastWrite {
         path: PathBuf,
@@ -244,10 +248,11 @@ fn shutdown(sig: i32) -> ! {
                     partials += 1;
                 }
             }
-            Item::Lock(p) => {
-                if std::fs::remove_file(p).is_ok() {
+            Item::Lock { path, made } => {
+                if std::fs::remove_file(path).is_ok() {
                     locks += 1;
                 }
+                remove_made(made);
             }
             Item::Engine { .. } | Item::LastWrite { .. } => {}
         }
@@ -1104,13 +1109,33 @@ fn exchange(from: &Path, to: &Path) -> io::Result<bool> {
 /// process dies: an `flock` goes with its holder, even on SIGKILL).
 pub struct DirLock {
     path: PathBuf,
+    made: Vec<PathBuf>,
     _file: std::fs::File,
     reg: Option<Registration>,
+}
+
+/// The folders that making `dir` will create, deepest first.
+fn missing_dirs(dir: &Path) -> Vec<PathBuf> {
+    dir.ancestors()
+        .take_while(|a| !a.as_os_str().is_empty() && !a.exists())
+        .map(Path::to_path_buf)
+        .collect()
+}
+
+/// Removes the folders a lock made, deepest first, each only while empty: a run that ends
+/// before it writes anything (a scene refused after the lock was taken) leaves no empty folder.
+fn remove_made(made: &[PathBuf]) {
+    for d in made {
+        if std::fs::remove_dir(d).is_err() {
+            break;
+        }
+    }
 }
 
 /// Locks `dir` (creating it) through `dir/.crossdem.lock`, or refuses at once with
 /// [`Error::Busy`] naming the holder; then removes what dead runs left in it.
 pub fn lock_dir(dir: &Path) -> Result<DirLock> {
+    let made = missing_dirs(dir);
     make_dir(dir)?;
     let path = dir.join(LOCK_FILE);
     let io_err = |e| Error::io(&path, e);
@@ -1145,11 +1170,15 @@ pub fn lock_dir(dir: &Path) -> Result<DirLock> {
         let text = format!("{}\n{}\n", std::process::id(), argv.join(" "));
         file.set_len(0).map_err(io_err)?;
         (&file).write_all(text.as_bytes()).map_err(io_err)?;
-        let ((), reg) =
-            Registration::with(|| Ok(((), Item::Lock(path.clone())))).map_err(io_err)?;
+        let item = Item::Lock {
+            path: path.clone(),
+            made: made.clone(),
+        };
+        let ((), reg) = Registration::with(|| Ok(((), item))).map_err(io_err)?;
         sweep_partials(dir, 2);
         return Ok(DirLock {
             path,
+            made,
             _file: file,
             reg: Some(reg),
         });
@@ -1184,9 +1213,10 @@ impl Drop for DirLock {
         if let Some(reg) = self.reg.take() {
             // Unlinked while still locked: a run that opened it meanwhile fails the inode
             // check above and locks a fresh file.
-            let p = self.path.clone();
+            let (p, made) = (self.path.clone(), std::mem::take(&mut self.made));
             reg.release_with(|| {
                 let _ = std::fs::remove_file(p);
+                remove_made(&made);
             });
         }
     }
@@ -1293,6 +1323,22 @@ mod tests {
         drop(lock);
         assert!(!dir.path().join(LOCK_FILE).exists());
         drop(lock_dir(dir.path()).unwrap());
+    }
+
+    /// The folders a lock made go with it while nothing was written into them; a folder that
+    /// was there before, or that holds an output, stays.
+    #[test]
+    fn a_lock_takes_the_empty_folders_it_made_and_nothing_else() {
+        let dir = tempfile::tempdir().unwrap();
+        let deep = dir.path().join("a/b/c");
+        drop(lock_dir(&deep).unwrap());
+        assert!(!dir.path().join("a").exists());
+        let lock = lock_dir(&deep).unwrap();
+        std::fs::write(dir.path().join("a/b/out.csv"), "x").unwrap();
+        drop(lock);
+        assert!(!deep.exists() && dir.path().join("a/b/out.csv").exists());
+        drop(lock_dir(dir.path()).unwrap());
+        assert!(dir.path().exists());
     }
 
     #[test]

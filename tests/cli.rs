@@ -308,9 +308,8 @@ fn verify_refuses_cases_whose_folders_would_collide() {
         let t = text(&o);
         assert!(t.contains("is given twice") && t.contains(args[1]), "{t}");
     }
-    // Refused before any run: nothing but the (released) lock's folder was made.
-    let left: Vec<_> = std::fs::read_dir(out).unwrap().collect();
-    assert!(left.is_empty(), "{left:?}");
+    // Refused before any run: the output folder, made for the lock, went with it.
+    assert!(!Path::new(out).exists());
 }
 
 #[test]

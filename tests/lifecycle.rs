@@ -238,9 +238,13 @@ fn engine_of(crossdem: i32, label: &str, n: usize) -> (Vec<Proc>, PathBuf) {
     }
 }
 
-/// Every file and folder below `dir`, relative.
+/// Every file and folder below `dir`, relative; none where `dir` is gone (a run's lock takes
+/// the output folder it made, when nothing was written into it).
 fn tree(dir: &Path) -> BTreeSet<String> {
     let mut out = BTreeSet::new();
+    if !dir.exists() {
+        return out;
+    }
     let mut stack = vec![dir.to_path_buf()];
     while let Some(d) = stack.pop() {
         for e in std::fs::read_dir(&d).unwrap().flatten() {

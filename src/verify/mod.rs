@@ -23,7 +23,6 @@ use crate::scene::tolerance::{Criterion, Tolerance};
 use crate::scene::Setup;
 use crate::summary::Summary;
 use crate::trace::Trace;
-use rayon::prelude::*;
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -478,15 +477,38 @@ pub fn verify(
         progress: false,
         ..opts.clone()
     };
-    let results: Vec<Result<CaseResult>> = setups
-        .par_iter()
-        .map(|setup| {
-            let r = verify_case(setup, out, &inner, references, &wanted);
-            bar.inc(1);
-            bar.set_message(setup.name.clone());
-            r
-        })
-        .collect();
+    // On threads of their own, one case at a time each, taking the next case as they finish:
+    // not rayon's pool. A rayon worker that waits for a core run in that run's own pool
+    // (`ThreadPool::install`) runs other queued jobs meanwhile, and so took a second case,
+    // a long YADE run, on top of the first's stack. The first case's own finished result, and
+    // every case queued behind it, then waited for it while the other worker slept: CI's
+    // `verify` ran one engine at a time for minutes (seen in gdb, 2026-12-25).
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let slots: Vec<std::sync::Mutex<Option<Result<CaseResult>>>> =
+        setups.iter().map(|_| std::sync::Mutex::new(None)).collect();
+    let workers = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(setups.len())
+        .max(1);
+    std::thread::scope(|scope| {
+        for _ in 0..workers {
+            scope.spawn(|| loop {
+                let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                let Some(setup) = setups.get(i) else { break };
+                let r = verify_case(setup, out, &inner, references, &wanted);
+                bar.inc(1);
+                bar.set_message(setup.name.clone());
+                *slots[i]
+                    .lock()
+                    .unwrap_or_else(std::sync::PoisonError::into_inner) = Some(r);
+            });
+        }
+    });
+    let results = slots.into_iter().map(|m| {
+        m.into_inner()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .expect("every case ran")
+    });
     bar.finish_and_clear();
     let mut report = VerifyReport {
         crossdem_version: env!("CARGO_PKG_VERSION").into(),

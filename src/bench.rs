@@ -53,6 +53,15 @@ pub const YADE_BOUND: f64 = 1.5;
 /// The issue's bound on a LIGGGHTS harness run's whole-process time over the plain deck's.
 pub const LIGGGHTS_BOUND: f64 = 1.2;
 
+/// Issue 15's speed goals, set on `lattice` at 5,000 steps and judged by `bench` when it runs
+/// that case by name: the core on one thread against LIGGGHTS on one rank, the core's second
+/// thread, and the core on two threads against LIGGGHTS on two ranks.
+pub const GOALS_CASE: &str = "lattice";
+pub const GOALS_STEPS: u64 = 5000;
+pub const ONE_CORE_GOAL: f64 = 2.0;
+pub const SECOND_THREAD_GOAL: f64 = 1.6;
+pub const TWO_CORE_GOAL: f64 = 2.0;
+
 /// The hand-written plain script and deck of a benchmark case (`benches/plain/`), the
 /// baseline a user's own script sets.
 #[derive(Debug, Clone, Copy)]
@@ -385,7 +394,74 @@ pub fn table(setup: &Setup, rows: &[Row], plain: Option<&Plain>) -> String {
              out its start-up; YADE reports none)"
         );
     }
+    if plain.is_some_and(|p| p.case == GOALS_CASE) {
+        s.push_str(&goals(setup, rows));
+    }
     s.push_str(&overhead(setup, rows, plain));
+    s
+}
+
+/// Issue 15's three goals, each ratio the median of the rounds' own ratios, judged on the
+/// whole process and, where LIGGGHTS printed its loop times, loop to loop as well: a goal is
+/// met only where both are, since the whole-process ratio holds LIGGGHTS' start-up.
+fn goals(setup: &Setup, rows: &[Row]) -> String {
+    use std::fmt::Write as _;
+    let core = |w| runs(rows, "crossdem", w, false);
+    let lig = |w| runs(rows, "liggghts", w, false);
+    let whole = |a: &[&Row], b: &[&Row]| per_round(a, b, |a, b| Some(a.wall_s? / b.wall_s?));
+    let looped = |a: &[&Row], b: &[&Row]| {
+        per_round(a, b, |a, b| {
+            let (x, y) = (a.loop_s?, b.loop_s?);
+            (y > 0.0).then(|| x / y)
+        })
+    };
+    let judge = |goal: f64, whole: Option<f64>, looped: Option<f64>| -> String {
+        let Some(w) = whole else {
+            return "not measured (no run of both)".into();
+        };
+        let mut said = format!("{w:.2}× whole process");
+        if let Some(l) = looped {
+            said.push_str(&format!(", {l:.2}× loop to loop"));
+        }
+        let met = w >= goal && looped.is_none_or(|l| l >= goal);
+        format!(
+            "{said:<44} goal ≥ {goal}: {}",
+            if met { "met" } else { "NOT met" }
+        )
+    };
+    let mut s = String::new();
+    let _ = writeln!(s);
+    let steps = if setup.steps == GOALS_STEPS {
+        String::new()
+    } else {
+        format!(
+            "; they are set on {GOALS_STEPS} steps and this run has {}, so start-up weighs \
+             differently",
+            setup.steps
+        )
+    };
+    let _ = writeln!(
+        s,
+        "issue 15's goals on {GOALS_CASE}, each the median of the rounds' own ratios{steps}:"
+    );
+    let (c1, c2, l1, l2) = (core(1), core(2), lig(1), lig(2));
+    let lines = [
+        (
+            "one core against LIGGGHTS on 1 rank",
+            judge(ONE_CORE_GOAL, whole(&l1, &c1), looped(&l1, &c1)),
+        ),
+        (
+            "the core's second thread",
+            judge(SECOND_THREAD_GOAL, whole(&c1, &c2), None),
+        ),
+        (
+            "two threads against LIGGGHTS on 2 ranks",
+            judge(TWO_CORE_GOAL, whole(&l2, &c2), looped(&l2, &c2)),
+        ),
+    ];
+    for (what, verdict) in lines {
+        let _ = writeln!(s, "  {what:<40} {verdict}");
+    }
     s
 }
 
@@ -672,6 +748,42 @@ mod tests {
         assert_ne!(y, o, "the overhead row is the second yade row");
         let oc: Vec<&str> = o.split_whitespace().collect();
         assert_eq!(oc[3..8], ["3.00", "2.00", "1.50", "pass:", "1.50"], "{o}");
+    }
+
+    /// The goals are judged on both the whole process and the loops: a whole-process ratio
+    /// above its goal with a loop ratio below is not met (LIGGGHTS' start-up is in the first),
+    /// and a goal whose configurations did not both run is not measured.
+    #[test]
+    fn goals_are_met_only_where_whole_and_loop_ratios_both_are() {
+        let setup = setup_for("lattice", Some(5000)).unwrap();
+        let mut lig = row("liggghts", 1, false, 0, Some(2.2));
+        lig.loop_s = Some(1.7);
+        let rows = vec![
+            row("crossdem", 1, false, 0, Some(1.0)),
+            row("crossdem", 2, false, 0, Some(0.6)),
+            lig,
+        ];
+        let t = table(&setup, &rows, plain_for("lattice"));
+        let goal = |lead: &str| line(&t, &format!("  {lead}")).to_string();
+        let one = goal("one core against LIGGGHTS on 1 rank");
+        assert!(
+            one.contains("2.20× whole process, 1.89× loop to loop")
+                && one.ends_with("goal ≥ 2: NOT met"),
+            "{one}"
+        );
+        let second = goal("the core's second thread");
+        assert!(
+            second.contains("1.67× whole process") && second.ends_with("goal ≥ 1.6: met"),
+            "{second}"
+        );
+        let two = goal("two threads against LIGGGHTS on 2 ranks");
+        assert!(two.ends_with("not measured (no run of both)"), "{two}");
+        assert!(!t.contains("they are set on"), "{t}");
+        // A scene given by its path, or another case, is judged against nothing.
+        assert!(!table(&setup, &rows, None).contains("goals"));
+        let short = setup_for("lattice", Some(100)).unwrap();
+        let t = table(&short, &rows, plain_for("lattice"));
+        assert!(t.contains("set on 5000 steps and this run has 100"), "{t}");
     }
 
     /// One round prints as it always has: no range column, "run once".

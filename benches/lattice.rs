@@ -86,9 +86,10 @@ fn variants() -> Vec<(&'static str, Setup)> {
     }
     let packed = |mut s: Setup| {
         for (i, sp) in s.spheres.iter_mut().enumerate() {
-            sp.position = w.pos[i];
-            sp.velocity = w.vel[i];
-            sp.spin = w.omega[i];
+            let now = w.sphere(i);
+            sp.position = now.position;
+            sp.velocity = now.velocity;
+            sp.spin = now.spin;
         }
         s
     };

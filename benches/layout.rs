@@ -583,14 +583,14 @@ fn packed() -> (Spheres, Vec<Record>, StepContext) {
         pool.install(|| w.step()).expect("settling step");
     }
     let sp = Spheres {
-        pos: w.pos.clone(),
-        vel: w.vel.clone(),
-        omega: w.omega.clone(),
-        radius: w.radius.clone(),
+        pos: w.positions(),
+        vel: w.velocities(),
+        omega: w.spins(),
+        radius: w.radii(),
     };
     let rule = &setup.rules[setup.rule_index[0][0].expect("grain–grain rule")];
     let r = sp.radius[0];
-    let params = rule.mix(0.5 * w.mass[0], 0.5 * r);
+    let params = rule.mix(0.5 * w.sphere(0).mass, 0.5 * r);
     let shape = params.law == PairLaw::Linear
         && params.cn.is_none()
         && params.rolling.is_none()

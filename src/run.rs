@@ -100,19 +100,20 @@ pub fn check_resources(
 
 fn field_value(w: &World, body: usize, f: Field) -> f64 {
     use Field::*;
+    let s = w.sphere(body);
     match f {
-        X => w.pos[body].x,
-        Y => w.pos[body].y,
-        Z => w.pos[body].z,
-        Vx => w.vel[body].x,
-        Vy => w.vel[body].y,
-        Vz => w.vel[body].z,
-        Wx => w.omega[body].x,
-        Wy => w.omega[body].y,
-        Wz => w.omega[body].z,
-        Fx => w.force[body].x,
-        Fy => w.force[body].y,
-        Fz => w.force[body].z,
+        X => s.position.x,
+        Y => s.position.y,
+        Z => s.position.z,
+        Vx => s.velocity.x,
+        Vy => s.velocity.y,
+        Vz => s.velocity.z,
+        Wx => s.spin.x,
+        Wy => s.spin.y,
+        Wz => s.spin.z,
+        Fx => s.force.x,
+        Fy => s.force.y,
+        Fz => s.force.z,
     }
 }
 
@@ -325,11 +326,11 @@ pub fn run_core(setup: &Setup, opts: &RunOptions) -> Result<(Trace, Summary)> {
 fn vtk_frame(w: &mut crate::vtk::Writer, world: &World, materials: &[usize]) -> Result<()> {
     w.frame(&crate::vtk::Frame {
         time: world.time(),
-        position: &world.pos,
-        radius: &world.radius,
-        velocity: &world.vel,
-        spin: Some(&world.omega),
-        force: Some(&world.force),
+        position: &world.positions(),
+        radius: &world.radii(),
+        velocity: &world.velocities(),
+        spin: Some(&world.spins()),
+        force: Some(&world.forces()),
         material: materials,
     })
 }
@@ -366,14 +367,15 @@ fn write_engine_frames(
 /// Writes the world's state as a crossdem packing, whole or not at all.
 pub fn write_packing(path: &Path, setup: &Setup, w: &World) -> Result<()> {
     let csv = crate::scene::packing::to_csv(setup.spheres.iter().enumerate().map(|(i, s)| {
+        let now = w.sphere(i);
         crate::scene::packing::State {
             name: s.name.as_deref(),
             material: &setup.materials[s.material].name,
-            radius: w.radius[i],
-            mass: w.mass[i],
-            position: w.pos[i],
-            velocity: w.vel[i],
-            spin: w.omega[i],
+            radius: now.radius,
+            mass: now.mass,
+            position: now.position,
+            velocity: now.velocity,
+            spin: now.spin,
             fixed: s.fixed,
         }
     }));

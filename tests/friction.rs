@@ -31,10 +31,10 @@ fn sliding_impulses(zeta: f64) -> (f64, f64, f64, f64, usize) {
     let dt = s.dt;
     for _ in 0..s.steps {
         w.step().unwrap();
-        let d = w.pos[1] - w.pos[0];
+        let d = w.sphere(1).position - w.sphere(0).position;
         let n = d / d.norm();
         let delta = 1.0 - d.norm();
-        let force = w.force[0];
+        let force = w.sphere(0).force;
         let fn_ = -force.dot(&n);
         let ft = force + n * fn_;
         if fn_ > 0.0 && ft.norm() < 0.3 * fn_ * (1.0 - 1e-9) {
@@ -48,7 +48,7 @@ fn sliding_impulses(zeta: f64) -> (f64, f64, f64, f64, usize) {
         jn,
         jt,
         moment,
-        0.4 * w.mass[0] * 0.25 * w.omega[0].z,
+        0.4 * w.sphere(0).mass * 0.25 * w.sphere(0).spin.z,
         sticking,
     )
 }
@@ -155,14 +155,14 @@ fn a_fixed_sphere_holds_still_under_its_load() {
     for _ in 0..s.steps {
         w.step().unwrap();
     }
-    assert_eq!(w.pos[0], s.spheres[0].position);
-    assert_eq!(w.vel[0], nalgebra::Vector3::zeros());
+    assert_eq!(w.sphere(0).position, s.spheres[0].position);
+    assert_eq!(w.sphere(0).velocity, nalgebra::Vector3::zeros());
     // The top sphere started at the static overlap: it drifts only by round-off.
-    let dz = (w.pos[1].z - s.spheres[1].position.z).abs();
+    let dz = (w.sphere(1).position.z - s.spheres[1].position.z).abs();
     assert!(dz < 1e-12, "top sphere moved by {dz:e} m");
     assert!(
-        (w.force[0].z + s.spheres[1].mass * 9.81).abs() < 1e-6 * s.spheres[1].mass * 9.81,
+        (w.sphere(0).force.z + s.spheres[1].mass * 9.81).abs() < 1e-6 * s.spheres[1].mass * 9.81,
         "the base carries the top sphere's weight: {}",
-        w.force[0].z
+        w.sphere(0).force.z
     );
 }

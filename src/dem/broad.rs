@@ -163,8 +163,81 @@ impl NeighbourList {
     }
 }
 
+/// The order the core keeps its spheres in: by the cell of a grid one largest radius wide
+/// (half the largest diameter, as LAMMPS and LIGGGHTS bin their atoms for sorting), z slowest
+/// and x fastest, a cell's spheres by position. Returns, for each place in that order, the
+/// scene's index of the sphere there. Neighbours then sit near each other in memory whatever
+/// order the scene listed them in, so that the pair laws' reads of both spheres' state hit the
+/// cache: a packing read in shuffled order cost the step 1.13–1.29× before (docs/benchmarks.md,
+/// "Sphere order"). The order depends on the positions alone (the scene's index decides only
+/// between spheres at one point), so the same spheres listed in any order run the same bits.
+/// A grid listed x fastest, as the scene's `[[grids]]` are, keeps its order.
+pub fn cell_order(pos: &[Vector3<f64>], radius: &[f64]) -> Vec<u32> {
+    let size = radius.iter().copied().fold(0.0, f64::max);
+    let lo = pos
+        .iter()
+        .fold(Vector3::repeat(f64::INFINITY), |a, p| a.inf(p));
+    // Saturating casts: a cell index beyond i64 (spheres 1e18 radii apart) only merges far
+    // cells, which costs locality, not the order's being total.
+    let cell = |p: &Vector3<f64>| {
+        let c = (p - lo) / size;
+        [c.z.floor() as i64, c.y.floor() as i64, c.x.floor() as i64]
+    };
+    let mut order: Vec<u32> = (0..pos.len() as u32).collect();
+    if size > 0.0 && size.is_finite() {
+        let keys: Vec<[i64; 3]> = pos.iter().map(cell).collect();
+        order.sort_by(|&i, &j| {
+            let (a, b) = (&pos[i as usize], &pos[j as usize]);
+            keys[i as usize]
+                .cmp(&keys[j as usize])
+                .then(a.z.total_cmp(&b.z))
+                .then(a.y.total_cmp(&b.y))
+                .then(a.x.total_cmp(&b.x))
+                .then(i.cmp(&j))
+        });
+    }
+    order
+}
+
 #[cfg(test)]
 mod tests {
+
+    /// A grid listed x fastest keeps its order; listed any other way it is put back in it; the
+    /// scene's index decides only between spheres at one point.
+    #[test]
+    fn cell_order_is_a_grid_s_x_fastest_order_whatever_the_listing() {
+        let mut grid = Vec::new();
+        for k in 0..4 {
+            for j in 0..3 {
+                for i in 0..5 {
+                    grid.push(Vector3::new(i as f64, j as f64, k as f64) * 0.5);
+                }
+            }
+        }
+        let r = vec![0.25; grid.len()];
+        let identity: Vec<u32> = (0..grid.len() as u32).collect();
+        assert_eq!(cell_order(&grid, &r), identity);
+        // Listed backwards, and with each position a hair low (a settled lattice: cells of one
+        // diameter would put two rows in one cell there; cells of one radius do not).
+        let back: Vec<Vector3<f64>> = grid
+            .iter()
+            .rev()
+            .map(|p| p - Vector3::repeat(1e-9 * p.z))
+            .collect();
+        let order = cell_order(&back, &r);
+        let expected: Vec<u32> = (0..grid.len() as u32).rev().collect();
+        assert_eq!(order, expected);
+        let twins = [
+            Vector3::zeros(),
+            Vector3::zeros(),
+            Vector3::new(0.0, 0.0, -1.0),
+        ];
+        assert_eq!(cell_order(&twins, &[0.5; 3]), [2, 0, 1]);
+        // No spheres, or no size to bin by: the scene's order.
+        assert!(cell_order(&[], &[]).is_empty());
+        assert_eq!(cell_order(&twins, &[0.0; 3]), [0, 1, 2]);
+    }
+
     use super::*;
     use crate::pairs::{exactly_touching_pairs, touching_pairs};
     use crate::scene::SplitMix64;

@@ -12,4 +12,4 @@ mod state;
 mod world;
 
 pub use energy::Energy;
-pub use world::{ContactProbe, ContactState, Findings, Found, StageTimers, World};
+pub use world::{ContactProbe, ContactState, Findings, Found, SphereState, StageTimers, World};

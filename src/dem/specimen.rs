@@ -54,7 +54,7 @@ pub fn measure(w: &World, sp: &Specimen, solid_volume: f64) -> Measures {
         sigma: std::array::from_fn(|k| 0.5 * (st[k][0] + st[k][1])),
         extents: e,
         void_ratio: (volume - solid_volume) / solid_volume,
-        mean_speed: w.vel.iter().map(|v| v.norm()).sum::<f64>() / n,
+        mean_speed: w.mean_speed(),
         coordination: 2.0 * w.pair_contact_count() as f64 / n,
         love_weber: [f64::NAN; 3],
     }

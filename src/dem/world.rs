@@ -260,6 +260,18 @@ impl Findings {
     }
 }
 
+/// One sphere's state (see [`World::sphere`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SphereState {
+    pub position: V3,
+    pub velocity: V3,
+    pub spin: V3,
+    pub force: V3,
+    pub torque: V3,
+    pub radius: f64,
+    pub mass: f64,
+}
+
 /// Wall-clock time spent in each stage of the step, summed over the run.
 #[derive(Debug, Default, Clone, Copy)]
 pub struct StageTimers {
@@ -275,13 +287,19 @@ pub struct World {
     pub dt: f64,
     pub step: u64,
     pub gravity: V3,
-    pub pos: Vec<V3>,
-    pub vel: Vec<V3>,
-    pub omega: Vec<V3>,
-    pub force: Vec<V3>,
-    pub torque: Vec<V3>,
-    pub radius: Vec<f64>,
-    pub mass: Vec<f64>,
+    // The spheres' state in the core's own order ([`broad::cell_order`]), not the scene's:
+    // `order[k]` is the scene's index of the sphere at place k, `place[i]` the place of the
+    // scene's sphere i. Everything the world gives out or takes in (the accessors, the
+    // probes, the findings, the errors) is in the scene's indices.
+    pos: Vec<V3>,
+    vel: Vec<V3>,
+    omega: Vec<V3>,
+    force: Vec<V3>,
+    torque: Vec<V3>,
+    radius: Vec<f64>,
+    mass: Vec<f64>,
+    order: Vec<u32>,
+    place: Vec<u32>,
     inv_mass: Vec<f64>,
     inv_inertia: Vec<f64>,
     material: Vec<usize>,
@@ -341,15 +359,40 @@ impl World {
     /// v(dt/2) = v0 + a0·dt/2 = v(−dt/2) + a0·dt, the leapfrog's), and the YADE script is given
     /// the same v(−dt/2) ([`World::half_step_back`]), so both evaluate the same first forces.
     pub fn new(setup: &Setup) -> Result<World> {
+        let pos: Vec<V3> = setup.spheres.iter().map(|s| s.position).collect();
+        let radius: Vec<f64> = setup.spheres.iter().map(|s| s.radius).collect();
+        let order = broad::cell_order(&pos, &radius);
+        if order.iter().enumerate().all(|(k, &i)| k == i as usize) {
+            World::new_in_order(setup, order)
+        } else {
+            let mut sorted = setup.clone();
+            sorted.spheres = order
+                .iter()
+                .map(|&i| setup.spheres[i as usize].clone())
+                .collect();
+            World::new_in_order(&sorted, order)
+        }
+    }
+
+    /// [`World::new`] in the order the scene lists its spheres, unsorted: for what a generated
+    /// file takes from the core (YADE's v(−dt/2), [`World::half_step_back`]), so that the file
+    /// depends on the scene alone and not on how the core lays out its memory; its set-up
+    /// forces differ from the sorted world's at round-off, the order of each sphere's sum.
+    pub fn new_as_listed(setup: &Setup) -> Result<World> {
+        World::new_in_order(setup, (0..setup.spheres.len() as u32).collect())
+    }
+
+    /// [`World::new`] for a setup whose spheres are in the core's order already.
+    fn new_in_order(setup: &Setup, order: Vec<u32>) -> Result<World> {
         let v0: Vec<V3> = setup.spheres.iter().map(|s| s.velocity).collect();
         let w0: Vec<V3> = setup.spheres.iter().map(|s| s.spin).collect();
-        let mut w = World::evaluated_at(setup, &v0, &w0)?;
+        let mut w = World::evaluated_at(setup, &v0, &w0, &order)?;
         if setup.conventions.history_at_step0 == HistoryAtStep0::Store && w.contact_count() > 0 {
             // Eight passes: bitwise convergence takes two or three at any stable dt; a pass
             // that still moves the last bit after eight changes nothing measurable.
             for _ in 0..8 {
-                let (vb, wb) = w.half_step_back(setup);
-                let next = World::evaluated_at(setup, &vb, &wb)?;
+                let (vb, wb) = w.half_step_back_in_order(setup);
+                let next = World::evaluated_at(setup, &vb, &wb, &order)?;
                 let settled = next.force == w.force && next.torque == w.torque;
                 w = next;
                 if settled {
@@ -376,6 +419,29 @@ impl World {
             .iter()
             .enumerate()
             .map(|(i, s)| {
+                let k = self.place[i] as usize;
+                if s.fixed {
+                    (s.velocity, s.spin)
+                } else {
+                    let a = self.force[k] / s.mass + setup.gravity;
+                    (
+                        s.velocity - a * h,
+                        s.spin - self.torque[k] / s.inertia() * h,
+                    )
+                }
+            })
+            .unzip()
+    }
+
+    /// [`World::half_step_back`] while the world is being built: `setup`'s spheres are in the
+    /// core's order, and so is what it returns.
+    fn half_step_back_in_order(&self, setup: &Setup) -> (Vec<V3>, Vec<V3>) {
+        let h = 0.5 * setup.dt;
+        setup
+            .spheres
+            .iter()
+            .enumerate()
+            .map(|(i, s)| {
                 if s.fixed {
                     (s.velocity, s.spin)
                 } else {
@@ -390,7 +456,7 @@ impl World {
     }
 
     /// The world at t = 0 with its set-up forces evaluated at the given velocities.
-    fn evaluated_at(setup: &Setup, vel: &[V3], omega: &[V3]) -> Result<World> {
+    fn evaluated_at(setup: &Setup, vel: &[V3], omega: &[V3], order: &[u32]) -> Result<World> {
         let s = &setup.spheres;
         // A tenth of the smallest radius: a sphere crosses it in dozens of steps at any stable dt,
         // so the lists are rebuilt rarely and stay short.
@@ -410,6 +476,14 @@ impl World {
             torque: vec![V3::zeros(); s.len()],
             radius: s.iter().map(|s| s.radius).collect(),
             mass: s.iter().map(|s| s.mass).collect(),
+            order: order.to_vec(),
+            place: {
+                let mut place = vec![0; order.len()];
+                for (k, &i) in order.iter().enumerate() {
+                    place[i as usize] = k as u32;
+                }
+                place
+            },
             // A fixed sphere takes no force: its inverse mass and inertia are zero.
             inv_mass: s
                 .iter()
@@ -467,6 +541,71 @@ impl World {
         w.compute_forces(&ctx, None);
         w.check_finite(w.first_non_finite())?;
         Ok(w)
+    }
+
+    /// The scene's sphere `i`: where it is and how it moves, and the force and torque on it.
+    pub fn sphere(&self, i: usize) -> SphereState {
+        let k = self.place[i] as usize;
+        SphereState {
+            position: self.pos[k],
+            velocity: self.vel[k],
+            spin: self.omega[k],
+            force: self.force[k],
+            torque: self.torque[k],
+            radius: self.radius[k],
+            mass: self.mass[k],
+        }
+    }
+
+    /// One quantity of every sphere, in the scene's order.
+    fn in_scene_order<T: Copy>(&self, of: &[T]) -> Vec<T> {
+        self.place.iter().map(|&k| of[k as usize]).collect()
+    }
+
+    /// Every sphere's position, in the scene's order (as are the others below).
+    pub fn positions(&self) -> Vec<V3> {
+        self.in_scene_order(&self.pos)
+    }
+
+    pub fn velocities(&self) -> Vec<V3> {
+        self.in_scene_order(&self.vel)
+    }
+
+    pub fn spins(&self) -> Vec<V3> {
+        self.in_scene_order(&self.omega)
+    }
+
+    pub fn forces(&self) -> Vec<V3> {
+        self.in_scene_order(&self.force)
+    }
+
+    pub fn torques(&self) -> Vec<V3> {
+        self.in_scene_order(&self.torque)
+    }
+
+    pub fn radii(&self) -> Vec<f64> {
+        self.in_scene_order(&self.radius)
+    }
+
+    /// The spheres' mean speed, m/s (the specimen's settling test).
+    pub fn mean_speed(&self) -> f64 {
+        self.vel.iter().map(|v| v.norm()).sum::<f64>() / self.vel.len() as f64
+    }
+
+    /// A body of the core's order as the scene names it.
+    fn in_scene_terms(&self, b: Body) -> Body {
+        match b {
+            Body::Sphere(k) => Body::Sphere(self.order[k] as usize),
+            plane => plane,
+        }
+    }
+
+    /// A body the scene names, in the core's order.
+    fn in_core_order(&self, b: Body) -> Body {
+        match b {
+            Body::Sphere(i) => Body::Sphere(self.place[i] as usize),
+            plane => plane,
+        }
     }
 
     pub fn time(&self) -> f64 {
@@ -723,6 +862,13 @@ impl World {
     }
 
     fn check_finite(&self, bad: Option<usize>) -> Result<()> {
+        // The step finds the first place that went bad; the message names the scene's lowest.
+        let bad = bad.and_then(|_| {
+            self.lowest_in_scene(|k| {
+                !(self.pos[k].iter().all(|c| c.is_finite())
+                    && self.vel[k].iter().all(|c| c.is_finite()))
+            })
+        });
         match bad {
             None => Ok(()),
             Some(i) => Err(Error::Diverged {
@@ -1358,8 +1504,8 @@ impl World {
             let (fn_, ft) = split(g.n, f);
             let (spring, rolling) = springs(&c.history);
             ContactProbe {
-                a,
-                b: Body::Sphere(c.b as usize),
+                a: self.in_scene_terms(a),
+                b: self.in_scene_terms(Body::Sphere(c.b as usize)),
                 delta: g.delta,
                 fn_,
                 ft,
@@ -1387,18 +1533,38 @@ impl World {
 
     /// What the guards need from the last force evaluation.
     pub fn findings(&self) -> Findings {
-        self.findings
+        let f = self.findings;
+        let map = |x: Option<Found>| {
+            x.map(|x| Found {
+                a: self.in_scene_terms(x.a),
+                b: self.in_scene_terms(x.b),
+                ..x
+            })
+        };
+        Findings {
+            overlap: map(f.overlap),
+            turn: map(f.turn),
+            gain: map(f.gain),
+            steps: map(f.steps),
+        }
+    }
+
+    /// The lowest scene index among the spheres at the places `bad` picks out.
+    fn lowest_in_scene(&self, bad: impl Fn(usize) -> bool) -> Option<usize> {
+        (0..self.order.len())
+            .filter(|&k| bad(k))
+            .map(|k| self.order[k] as usize)
+            .min()
     }
 
     /// The first sphere whose spin is not finite (the step checks positions and velocities).
     pub fn first_non_finite_spin(&self) -> Option<usize> {
-        self.omega
-            .iter()
-            .position(|w| !w.iter().all(|c| c.is_finite()))
+        self.lowest_in_scene(|k| !self.omega[k].iter().all(|c| c.is_finite()))
     }
 
     /// One contact's state for a guard's message: a sphere pair, or a plane and a sphere.
     pub fn contact_state(&self, a: Body, b: Body) -> ContactState {
+        let (a, b) = (self.in_core_order(a), self.in_core_order(b));
         let (g, k, m_eff, ma, mb, r_min, r_sum) = match (a, b) {
             (Body::Plane(p), Body::Sphere(s)) | (Body::Sphere(s), Body::Plane(p)) => {
                 let g = self.wall_geometry(p, s);

@@ -1165,7 +1165,7 @@ normal = [0.0, 0.0, 1.0]
             if w.step().is_err() {
                 return f64::INFINITY;
             }
-            max = max.max((w.pos[0].z - z_rest).abs());
+            max = max.max((w.sphere(0).position.z - z_rest).abs());
         }
         max / x0
     }

@@ -1057,11 +1057,13 @@ fn material_values(
 /// packing.csv with the initial half-step velocities v(−dt/2), from the core's set-up under
 /// YADE's conventions, whose first evaluation is YADE's own (World::new): both see the same
 /// velocities, so the first forces agree to round-off, damped, tangential and rolling ones
-/// included.
+/// included. The set-up is evaluated in the scene's order (`World::new_as_listed`), so that
+/// the script, and the stored references made with it, do not change with the core's own
+/// sphere order.
 fn half_step_packing(setup: &Setup) -> Result<String> {
     let mut as_yade = setup.clone();
     as_yade.conventions = conventions(setup.conventions);
-    let w0 = crate::dem::World::new(&as_yade)?;
+    let w0 = crate::dem::World::new_as_listed(&as_yade)?;
     let (v_back, w_back) = w0.half_step_back(&as_yade);
     let mut packing = String::from("material,radius,mass,x,y,z,vx,vy,vz,wx,wy,wz\n");
     for (i, s) in setup.spheres.iter().enumerate() {

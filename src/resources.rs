@@ -6,14 +6,15 @@
 //!
 //! The per-item costs were measured on this build (`/usr/bin/time -f %M` of `crossdem run`):
 //! 1e6 grid spheres without contacts peak at 363 MB (≈ 360 B each: positions, velocities, spins,
-//! forces, torques, masses, radii, the cell list and the scene's own record); 64,000 explicit
+//! forces, torques, masses, radii, the cell list and the scene's own record; 378 MB since the
+//! core keeps its own sphere order, whose permutation it holds both ways); 64,000 explicit
 //! spheres with 187,200 contacts (tangential and rolling slots on) at 313 MB against 161 MB
 //! without contacts, ≈ 810 B per contact (its history, mixed parameters, the neighbour list and
 //! the per-step response). Those figures, rounded up, are the constants below.
 
 use std::fmt;
 
-/// Bytes per sphere (measured ≈ 360).
+/// Bytes per sphere (measured ≈ 380).
 pub const BYTES_PER_SPHERE: u64 = 400;
 /// Bytes per contact with every slot (measured ≈ 810).
 pub const BYTES_PER_CONTACT: u64 = 850;

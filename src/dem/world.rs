@@ -359,19 +359,14 @@ impl World {
     /// v(dt/2) = v0 + a0·dt/2 = v(−dt/2) + a0·dt, the leapfrog's), and the YADE script is given
     /// the same v(−dt/2) ([`World::half_step_back`]), so both evaluate the same first forces.
     pub fn new(setup: &Setup) -> Result<World> {
-        let pos: Vec<V3> = setup.spheres.iter().map(|s| s.position).collect();
-        let radius: Vec<f64> = setup.spheres.iter().map(|s| s.radius).collect();
-        let order = broad::cell_order(&pos, &radius);
-        if order.iter().enumerate().all(|(k, &i)| k == i as usize) {
-            World::new_in_order(setup, order)
-        } else {
-            let mut sorted = setup.clone();
-            sorted.spheres = order
-                .iter()
-                .map(|&i| setup.spheres[i as usize].clone())
-                .collect();
-            World::new_in_order(&sorted, order)
-        }
+        // The positions' copies go before the world's arrays come: the resource estimate's
+        // bytes per sphere is the run's peak.
+        let order = {
+            let pos: Vec<V3> = setup.spheres.iter().map(|s| s.position).collect();
+            let radius: Vec<f64> = setup.spheres.iter().map(|s| s.radius).collect();
+            broad::cell_order(&pos, &radius)
+        };
+        World::new_in_order(setup, order)
     }
 
     /// [`World::new`] in the order the scene lists its spheres, unsorted: for what a generated
@@ -382,16 +377,19 @@ impl World {
         World::new_in_order(setup, (0..setup.spheres.len() as u32).collect())
     }
 
-    /// [`World::new`] for a setup whose spheres are in the core's order already.
+    /// [`World::new`] with the spheres at the places `order` gives (`order[k]`, the scene's
+    /// index of the sphere at place k), read through it rather than copied: a copy of a
+    /// million-sphere scene's spheres would be a third of the run's memory again.
     fn new_in_order(setup: &Setup, order: Vec<u32>) -> Result<World> {
-        let v0: Vec<V3> = setup.spheres.iter().map(|s| s.velocity).collect();
-        let w0: Vec<V3> = setup.spheres.iter().map(|s| s.spin).collect();
+        let placed = || order.iter().map(|&i| &setup.spheres[i as usize]);
+        let v0: Vec<V3> = placed().map(|s| s.velocity).collect();
+        let w0: Vec<V3> = placed().map(|s| s.spin).collect();
         let mut w = World::evaluated_at(setup, &v0, &w0, &order)?;
         if setup.conventions.history_at_step0 == HistoryAtStep0::Store && w.contact_count() > 0 {
             // Eight passes: bitwise convergence takes two or three at any stable dt; a pass
             // that still moves the last bit after eight changes nothing measurable.
             for _ in 0..8 {
-                let (vb, wb) = w.half_step_back_in_order(setup);
+                let (vb, wb) = w.half_step_back_in_order(setup, &order);
                 let next = World::evaluated_at(setup, &vb, &wb, &order)?;
                 let settled = next.force == w.force && next.torque == w.torque;
                 w = next;
@@ -433,13 +431,13 @@ impl World {
             .unzip()
     }
 
-    /// [`World::half_step_back`] while the world is being built: `setup`'s spheres are in the
-    /// core's order, and so is what it returns.
-    fn half_step_back_in_order(&self, setup: &Setup) -> (Vec<V3>, Vec<V3>) {
+    /// [`World::half_step_back`] while the world is being built: in the core's order, the
+    /// spheres read through `order`.
+    fn half_step_back_in_order(&self, setup: &Setup, order: &[u32]) -> (Vec<V3>, Vec<V3>) {
         let h = 0.5 * setup.dt;
-        setup
-            .spheres
+        order
             .iter()
+            .map(|&i| &setup.spheres[i as usize])
             .enumerate()
             .map(|(i, s)| {
                 if s.fixed {
@@ -457,11 +455,12 @@ impl World {
 
     /// The world at t = 0 with its set-up forces evaluated at the given velocities.
     fn evaluated_at(setup: &Setup, vel: &[V3], omega: &[V3], order: &[u32]) -> Result<World> {
-        let s = &setup.spheres;
+        let placed = || order.iter().map(|&i| &setup.spheres[i as usize]);
+        let n = order.len();
         // A tenth of the smallest radius: a sphere crosses it in dozens of steps at any stable dt,
         // so the lists are rebuilt rarely and stay short.
         let skin = 0.1
-            * s.iter()
+            * placed()
                 .map(|s| s.radius)
                 .fold(f64::INFINITY, f64::min)
                 .min(1e300);
@@ -469,13 +468,13 @@ impl World {
             dt: setup.dt,
             step: 0,
             gravity: setup.gravity,
-            pos: s.iter().map(|s| s.position).collect(),
+            pos: placed().map(|s| s.position).collect(),
             vel: vel.to_vec(),
             omega: omega.to_vec(),
-            force: vec![V3::zeros(); s.len()],
-            torque: vec![V3::zeros(); s.len()],
-            radius: s.iter().map(|s| s.radius).collect(),
-            mass: s.iter().map(|s| s.mass).collect(),
+            force: vec![V3::zeros(); n],
+            torque: vec![V3::zeros(); n],
+            radius: placed().map(|s| s.radius).collect(),
+            mass: placed().map(|s| s.mass).collect(),
             order: order.to_vec(),
             place: {
                 let mut place = vec![0; order.len()];
@@ -485,15 +484,13 @@ impl World {
                 place
             },
             // A fixed sphere takes no force: its inverse mass and inertia are zero.
-            inv_mass: s
-                .iter()
+            inv_mass: placed()
                 .map(|s| if s.fixed { 0.0 } else { 1.0 / s.mass })
                 .collect(),
-            inv_inertia: s
-                .iter()
+            inv_inertia: placed()
                 .map(|s| if s.fixed { 0.0 } else { 1.0 / s.inertia() })
                 .collect(),
-            material: s.iter().map(|s| s.material).collect(),
+            material: placed().map(|s| s.material).collect(),
             planes: setup.planes.clone(),
             rules: setup.rules.clone(),
             rule_index: setup.rule_index.clone(),
@@ -514,7 +511,7 @@ impl World {
             pushes: Vec::new(),
             wall_resp: Vec::new(),
             blocks: Vec::new(),
-            adj_start: vec![0; s.len() + 1],
+            adj_start: vec![0; n + 1],
             adj: Vec::new(),
             findings: Findings::default(),
             integrator: setup.integrator,
@@ -527,8 +524,8 @@ impl World {
             // At t = 0 the velocities are synchronous already.
             w.vel_sync = w.vel.clone();
             w.omega_sync = w.omega.clone();
-            w.kick_force = vec![V3::zeros(); s.len()];
-            w.kick_torque = vec![V3::zeros(); s.len()];
+            w.kick_force = vec![V3::zeros(); n];
+            w.kick_torque = vec![V3::zeros(); n];
         }
         let ctx = StepContext {
             dt: w.dt,

@@ -349,7 +349,7 @@ pub fn table(setup: &Setup, rows: &[Row], plain: Option<&Plain>) -> String {
     }
     for (engine, workers) in configs {
         let these = runs(rows, engine, workers, false);
-        let unit = unit(engine);
+        let unit = unit(engine, workers);
         let walls: Vec<f64> = these.iter().filter_map(|r| r.wall_s).collect();
         let failures: Vec<&str> = these.iter().filter_map(|r| r.failure.as_deref()).collect();
         let Some(w) = median(walls.clone()) else {
@@ -476,11 +476,13 @@ fn seconds(x: f64) -> String {
     format!("{x:.digits$}")
 }
 
-fn unit(engine: &str) -> &'static str {
-    if engine == "liggghts" {
-        "ranks"
-    } else {
-        "threads"
+/// What an engine's workers are, in the number `workers` takes: "1 thread", "2 ranks".
+pub fn unit(engine: &str, workers: usize) -> &'static str {
+    match (engine == "liggghts", workers == 1) {
+        (true, true) => "rank",
+        (true, false) => "ranks",
+        (false, true) => "thread",
+        (false, false) => "threads",
     }
 }
 
@@ -547,7 +549,7 @@ fn overhead(setup: &Setup, rows: &[Row], plain: Option<&Plain>) -> String {
             if g.is_empty() || p.is_empty() {
                 continue;
             }
-            let lead = format!("{engine:<10} {workers:>2} {:<7}", unit(engine));
+            let lead = format!("{engine:<10} {workers:>2} {:<7}", unit(engine, workers));
             let wall = |x: &[&Row]| median(x.iter().filter_map(|r| r.wall_s).collect());
             let ratio = per_round(&g, &p, |g, p| Some(g.wall_s? / p.wall_s?));
             match (wall(&g), wall(&p), ratio) {
@@ -723,12 +725,12 @@ mod tests {
                 .collect::<Vec<_>>()
         };
         // wall, rate, ratio, loop, loop ratio, range.
-        let c = cells("crossdem    1 threads ");
+        let c = cells("crossdem    1 thread  ");
         assert_eq!(
             [&c[0], &c[2], &c[4], &c[5]],
             ["2.00", "1.00", "1.00", "1.00–3.00"]
         );
-        let l = cells("liggghts    1 ranks   ");
+        let l = cells("liggghts    1 rank    ");
         assert_eq!(
             [&l[0], &l[2], &l[3], &l[4], &l[5]],
             ["2.20", "1.50", "1.98", "1.50", "1.50–6.30"]
@@ -740,10 +742,10 @@ mod tests {
         );
         // Generated/plain by round: 1.5, 2.0, 1.0 → 1.5 (the medians' ratio would be 1.5 too;
         // the wall cells are the medians 3.00 and 2.00).
-        let y = line(&t, "yade        1 threads").to_string();
+        let y = line(&t, "yade        1 thread ").to_string();
         let o = t
             .lines()
-            .rfind(|l| l.starts_with("yade        1 threads"))
+            .rfind(|l| l.starts_with("yade        1 thread "))
             .unwrap();
         assert_ne!(y, o, "the overhead row is the second yade row");
         let oc: Vec<&str> = o.split_whitespace().collect();

@@ -105,7 +105,10 @@ fn bench_times_the_plain_scripts_beside_the_generated_ones() {
         .position(|l| l.starts_with("overhead of the generated files"))
         .unwrap();
     for workers in [1, 2] {
-        let lead = format!("liggghts   {workers:>2} ranks  ");
+        let lead = format!(
+            "liggghts   {workers:>2} {:<7}",
+            crossdem::bench::unit("liggghts", workers)
+        );
         if !engines.contains(&"liggghts") {
             break;
         }
@@ -121,7 +124,7 @@ fn bench_times_the_plain_scripts_beside_the_generated_ones() {
     }
     if engines.contains(&"yade") {
         // YADE reports no loop time of its own.
-        let lead = "yade        1 threads ";
+        let lead = "yade        1 thread  ";
         let row = lines[..table_end]
             .iter()
             .find(|l| l.starts_with(lead))
@@ -135,12 +138,8 @@ fn bench_times_the_plain_scripts_beside_the_generated_ones() {
             _ => ("benches/plain/lattice.in", "1.2"),
         };
         assert!(stdout.contains(file), "{file} not named");
-        let unit = if *engine == "liggghts" {
-            "ranks"
-        } else {
-            "threads"
-        };
         for workers in [1, 2] {
+            let unit = crossdem::bench::unit(engine, workers);
             // engine, workers, generated [s], plain [s], ratio, then the verdict on the bound.
             let lead = format!("{engine:<10} {workers:>2} {unit:<7}");
             let row = lines
@@ -249,7 +248,7 @@ fn bench_repeat_runs_rounds() {
         stdout.contains("every configuration run 2 times, in 2 rounds"),
         "{stdout}"
     );
-    for lead in ["crossdem    1 threads ", "crossdem    2 threads "] {
+    for lead in ["crossdem    1 thread  ", "crossdem    2 threads "] {
         let row = stdout
             .lines()
             .find(|l| l.starts_with(lead))

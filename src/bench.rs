@@ -306,6 +306,14 @@ fn per_round(a: &[&Row], b: &[&Row], f: impl Fn(&Row, &Row) -> Option<f64>) -> O
     median(pairs.filter_map(|(x, y)| f(x, y)).collect())
 }
 
+/// [`per_round`] of `of(a) / of(b)`, where the divisor is a positive time.
+fn per_round_ratio(a: &[&Row], b: &[&Row], of: fn(&Row) -> Option<f64>) -> Option<f64> {
+    per_round(a, b, |a, b| {
+        let (x, y) = (of(a)?, of(b)?);
+        (y > 0.0).then(|| x / y)
+    })
+}
+
 /// The table `crossdem bench` prints: every configuration's time and rate, then, with plain
 /// files, the overhead of the generated ones. Over several rounds each time is the median of
 /// the rounds and each ratio the median of the rounds' own ratios.
@@ -361,10 +369,7 @@ pub fn table(setup: &Setup, rows: &[Row], plain: Option<&Plain>) -> String {
         let ratio = per_round(&core, &these, |b, t| Some(b.rate(n)? / t.rate(n)?));
         let ratio = ratio.map_or("-".to_string(), |x| format!("{x:.2}"));
         let looped = median(these.iter().filter_map(|r| r.loop_s).collect());
-        let loop_ratio = per_round(&core, &these, |b, t| {
-            let (l, b) = (t.loop_s?, b.loop_s?);
-            (b > 0.0).then(|| l / b)
-        });
+        let loop_ratio = per_round_ratio(&these, &core, |r| r.loop_s);
         let looped = looped.map_or("-".to_string(), seconds);
         let loop_ratio = loop_ratio.map_or("-".to_string(), |x| format!("{x:.2}"));
         let mut line = format!(
@@ -409,12 +414,7 @@ fn goals(setup: &Setup, rows: &[Row]) -> String {
     let core = |w| runs(rows, "crossdem", w, false);
     let lig = |w| runs(rows, "liggghts", w, false);
     let whole = |a: &[&Row], b: &[&Row]| per_round(a, b, |a, b| Some(a.wall_s? / b.wall_s?));
-    let looped = |a: &[&Row], b: &[&Row]| {
-        per_round(a, b, |a, b| {
-            let (x, y) = (a.loop_s?, b.loop_s?);
-            (y > 0.0).then(|| x / y)
-        })
-    };
+    let looped = |a: &[&Row], b: &[&Row]| per_round_ratio(a, b, |r| r.loop_s);
     let judge = |goal: f64, whole: Option<f64>, looped: Option<f64>| -> String {
         let Some(w) = whole else {
             return "not measured (no run of both)".into();
@@ -560,10 +560,7 @@ fn overhead(setup: &Setup, rows: &[Row], plain: Option<&Plain>) -> String {
                         format!("FAIL: {ratio:.2} > {bound}")
                     };
                     let cpu = |x: &[&Row]| median(x.iter().filter_map(|r| r.cpu_s).collect());
-                    let cpu_ratio = per_round(&g, &p, |g, p| {
-                        let (gc, pc) = (g.cpu_s?, p.cpu_s?);
-                        (pc > 0.0).then(|| gc / pc)
-                    });
+                    let cpu_ratio = per_round_ratio(&g, &p, |r| r.cpu_s);
                     let cpu = match (cpu(&g), cpu(&p), cpu_ratio) {
                         (Some(gc), Some(pc), Some(cr)) => {
                             format!("{} / {} = {cr:.2}", seconds(gc), seconds(pc))

@@ -389,7 +389,7 @@ impl World {
             // Eight passes: bitwise convergence takes two or three at any stable dt; a pass
             // that still moves the last bit after eight changes nothing measurable.
             for _ in 0..8 {
-                let (vb, wb) = w.half_step_back_in_order(setup, &order);
+                let (vb, wb) = w.half_step_back_in_order(setup);
                 let next = World::evaluated_at(setup, &vb, &wb, &order)?;
                 let settled = next.force == w.force && next.torque == w.torque;
                 w = next;
@@ -411,31 +411,14 @@ impl World {
     /// ω0 − τ0/I·dt/2, from this world's set-up forces (a fixed sphere keeps its own): where a
     /// leapfrog code (YADE) starts so that its positions follow velocity Verlet's.
     pub fn half_step_back(&self, setup: &Setup) -> (Vec<V3>, Vec<V3>) {
-        let h = 0.5 * setup.dt;
-        setup
-            .spheres
-            .iter()
-            .enumerate()
-            .map(|(i, s)| {
-                let k = self.place[i] as usize;
-                if s.fixed {
-                    (s.velocity, s.spin)
-                } else {
-                    let a = self.force[k] / s.mass + setup.gravity;
-                    (
-                        s.velocity - a * h,
-                        s.spin - self.torque[k] / s.inertia() * h,
-                    )
-                }
-            })
-            .unzip()
+        let (v, w) = self.half_step_back_in_order(setup);
+        (self.in_scene_order(&v), self.in_scene_order(&w))
     }
 
-    /// [`World::half_step_back`] while the world is being built: in the core's order, the
-    /// spheres read through `order`.
-    fn half_step_back_in_order(&self, setup: &Setup, order: &[u32]) -> (Vec<V3>, Vec<V3>) {
+    /// [`World::half_step_back`] in the core's order, what `new`'s fixed point iterates on.
+    fn half_step_back_in_order(&self, setup: &Setup) -> (Vec<V3>, Vec<V3>) {
         let h = 0.5 * setup.dt;
-        order
+        self.order
             .iter()
             .map(|&i| &setup.spheres[i as usize])
             .enumerate()

@@ -139,10 +139,7 @@ material = "grain"
 radius = 0.5
 position = [0.0, 0.0, 0.0]
 "#;
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("relisted.toml");
-    std::fs::write(&path, text).unwrap();
-    let s = scene::load(&path).unwrap();
+    let s = scene::parse(text, Path::new("relisted.toml")).unwrap();
     let w = World::new(&s).unwrap();
     let probes = w.probe();
     assert_eq!(probes.len(), 1, "{probes:?}");

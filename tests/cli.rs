@@ -312,6 +312,60 @@ fn verify_refuses_cases_whose_folders_would_collide() {
     assert!(!Path::new(out).exists());
 }
 
+/// A verify that would check nothing says so and fails: "0 checks, 0 failed" with exit 0
+/// would be a pass that verified nothing. Refused before anything runs.
+#[test]
+fn verify_refuses_a_run_that_would_check_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let out = out.to_str().unwrap();
+    let case = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/drop-elastic.toml"),
+    )
+    .unwrap();
+    let body = &case[..case
+        .find("[[tolerances]]")
+        .expect("drop-elastic has tolerances")];
+    let bare = dir.path().join("bare.toml");
+    std::fs::write(&bare, body).unwrap();
+    let bare = bare.to_str().unwrap();
+    // A scene written for `run`, and a benchmark case: no tolerances at all.
+    for (given, file) in [(bare, "bare.toml"), ("lattice", "lattice.toml")] {
+        let o = crossdem(&["verify", given, "--out", out]);
+        assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+        let t = text(&o);
+        assert!(
+            t.contains(&format!("{file}: field `tolerances`: "))
+                && t.contains("declares no [[tolerances]]")
+                && t.contains(&format!("crossdem run {given}")),
+            "{t}"
+        );
+    }
+    // Tolerances, but every one against an engine `--engines` leaves out.
+    let one = format!(
+        "{body}[[tolerances]]\nquantity = \"ball.z\"\nagainst = \"yade\"\nabs = 1e-9\n\
+         reason = \"round-off\"\n"
+    );
+    let only_yade = dir.path().join("only-yade.toml");
+    std::fs::write(&only_yade, one).unwrap();
+    let o = crossdem(&[
+        "verify",
+        only_yade.to_str().unwrap(),
+        "--engines",
+        "liggghts",
+        "--out",
+        out,
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    let t = text(&o);
+    assert!(
+        t.contains("--engines liggghts: every check of drop-elastic also needs yade")
+            && t.contains("would check nothing"),
+        "{t}"
+    );
+    assert!(!Path::new(out).exists(), "refused before any run");
+}
+
 #[test]
 fn an_unwritable_output_is_an_error_and_leaves_nothing_half_written() {
     let dir = tempfile::tempdir().unwrap();

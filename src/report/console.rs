@@ -124,8 +124,9 @@ pub fn render(report: &VerifyReport, verify_json: &Path) -> String {
     let skipped = report.skipped().count();
     let _ = writeln!(
         s,
-        "{} checks, {} passed, {} failed{}{}; details in {}",
+        "{} check{}, {} passed, {} failed{}{}; details in {}",
         checks.len(),
+        if checks.len() == 1 { "" } else { "s" },
         checks.len() - failed - errors,
         failed,
         if errors > 0 {

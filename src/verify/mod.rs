@@ -278,6 +278,61 @@ fn load_cases(names: &[String], limits: &crate::resources::Limits) -> Result<Vec
     Ok(setups)
 }
 
+/// A verify that would check nothing is refused before anything runs: its report would say
+/// "0 failed" and exit 0, a pass that verified nothing. A case without tolerances (a scene
+/// written for `run`, or a benchmark case) is named with the field it lacks; `--engines`
+/// leaving out every check of every case is named with what it left out.
+fn refuse_nothing_to_check(names: &[String], setups: &[Setup], wanted: &[EngineId]) -> Result<()> {
+    if let Some((given, s)) = names
+        .iter()
+        .zip(setups)
+        .find(|(_, s)| s.tolerances.is_empty() && s.ensemble.is_none())
+    {
+        return Err(crate::error::SceneError {
+            file: s.source.clone(),
+            field: "tolerances".into(),
+            message: format!(
+                "`{}` declares no [[tolerances]], so `verify` has nothing to check on it; \
+                 `crossdem run {}` runs it, `crossdem bench` times it, and a \
+                 [[tolerances]] entry (docs/scene-format.md, \"Tolerances\") makes it a case \
+                 `verify` can judge",
+                s.name, given
+            ),
+        }
+        .into());
+    }
+    let ensembles: usize = setups
+        .iter()
+        .filter_map(|s| s.ensemble.as_ref())
+        .map(|e| e.checks.len())
+        .sum();
+    let plans: Vec<Plan> = setups.iter().map(|s| plan(s, wanted)).collect();
+    if ensembles == 0 && plans.iter().all(|p| p.checks.is_empty()) {
+        let mut missing: Vec<String> = Vec::new();
+        for e in plans
+            .iter()
+            .flat_map(|p| p.skipped.iter().flat_map(|k| &k.missing))
+        {
+            if !missing.contains(&e.to_string()) {
+                missing.push(e.to_string());
+            }
+        }
+        let wanted: Vec<String> = wanted.iter().map(ToString::to_string).collect();
+        return Err(crate::Error::Usage(format!(
+            "--engines {}: every check of {} also needs {}, which it leaves out, so `verify` \
+             would check nothing; add the engine, or leave out --engines",
+            wanted.join(","),
+            setups
+                .iter()
+                .map(|s| s.name.as_str())
+                .collect::<Vec<_>>()
+                .join(", "),
+            missing.join(" or ")
+        )));
+    }
+    Ok(())
+}
+
 fn verify_case(
     setup: &Setup,
     out: &Path,
@@ -461,6 +516,7 @@ pub fn verify(
         names.to_vec()
     };
     let setups = load_cases(&names, &opts.limits)?;
+    refuse_nothing_to_check(&names, &setups, &wanted)?;
     // Independent cases run in parallel; each case's own engines run one after another.
     let bar = if opts.progress && std::io::IsTerminal::is_terminal(&std::io::stderr()) {
         let pb = indicatif::ProgressBar::new(names.len() as u64);

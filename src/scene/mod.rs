@@ -105,6 +105,23 @@ pub fn validate(file: SceneFile, path: &Path) -> Result<Setup, SceneError> {
     validate::validate(file, path, &crate::resources::Limits::default())
 }
 
+/// serde names the Rust type it wanted (`expected usize`); a scene's author is told the
+/// range of values the field takes instead.
+fn plain_types(message: &str) -> String {
+    const PLAIN: [(&str, &str); 4] = [
+        ("usize", "a whole number ≥ 0"),
+        ("u64", "a whole number from 0 to 18446744073709551615"),
+        ("u32", "a whole number from 0 to 4294967295"),
+        ("f64", "a number"),
+    ];
+    for (rust, plain) in PLAIN {
+        if let Some(head) = message.strip_suffix(&format!("expected {rust}")) {
+            return format!("{head}expected {plain}");
+        }
+    }
+    message.to_string()
+}
+
 /// Parses without validating (used by generators that need the raw structure).
 pub fn parse_file(text: &str, path: &Path) -> Result<SceneFile, SceneError> {
     let de = toml::Deserializer::new(text);
@@ -118,7 +135,7 @@ pub fn parse_file(text: &str, path: &Path) -> Result<SceneFile, SceneError> {
             .clone()
             .map(|s| format!(" (line {})", line_of(s.start)))
             .unwrap_or_default();
-        let mut message = text::one_line(inner.message());
+        let mut message = plain_types(&text::one_line(inner.message()));
         if message.is_empty() {
             // toml 0.8 says nothing for some syntax errors (a file ending in `key = `); its
             // Display has only the position, which `location` already gives.

@@ -739,77 +739,28 @@ type Switch = fn(&Set, &Set) -> Set;
 
 /// Each option: its name, and how to switch it alone. The conventions, then the clamp.
 fn options() -> [(&'static str, Switch); 8] {
-    fn conv(a: &Set, c: Conventions) -> Set {
-        Set {
-            conventions: c,
-            ..*a
-        }
+    // One convention switched alone; its option's name is its field's, which is also how the
+    // scene's `[conventions]` table spells it (`spelled`).
+    macro_rules! convention {
+        ($field:ident) => {
+            (stringify!($field), |a: &Set, b: &Set| Set {
+                conventions: Conventions {
+                    $field: b.conventions.$field,
+                    ..a.conventions
+                },
+                ..*a
+            })
+        };
     }
     [
-        ("tangential_history", |a, b| {
-            conv(
-                a,
-                Conventions {
-                    tangential_history: b.conventions.tangential_history,
-                    ..a.conventions
-                },
-            )
-        }),
-        ("wall_torque_arm", |a, b| {
-            conv(
-                a,
-                Conventions {
-                    wall_torque_arm: b.conventions.wall_torque_arm,
-                    ..a.conventions
-                },
-            )
-        }),
-        ("history_at_step0", |a, b| {
-            conv(
-                a,
-                Conventions {
-                    history_at_step0: b.conventions.history_at_step0,
-                    ..a.conventions
-                },
-            )
-        }),
-        ("rolling_history", |a, b| {
-            conv(
-                a,
-                Conventions {
-                    rolling_history: b.conventions.rolling_history,
-                    ..a.conventions
-                },
-            )
-        }),
-        ("wall_rolling_spin", |a, b| {
-            conv(
-                a,
-                Conventions {
-                    wall_rolling_spin: b.conventions.wall_rolling_spin,
-                    ..a.conventions
-                },
-            )
-        }),
+        convention!(tangential_history),
+        convention!(wall_torque_arm),
+        convention!(history_at_step0),
+        convention!(rolling_history),
+        convention!(wall_rolling_spin),
         // A Hertz–Mindlin spring's convention (issue 19); a linear scene never sees it act.
-        ("mindlin_spring", |a, b| {
-            conv(
-                a,
-                Conventions {
-                    mindlin_spring: b.conventions.mindlin_spring,
-                    ..a.conventions
-                },
-            )
-        }),
-        ("touch_at_zero", |a, b| {
-            conv(
-                a,
-                Conventions {
-                    touch_at_zero: b.conventions.touch_at_zero,
-                    ..a.conventions
-                },
-            )
-        }),
+        convention!(mindlin_spring),
+        convention!(touch_at_zero),
         ("no_tension", |a, b| Set {
             no_tension: b.no_tension,
             ..*a

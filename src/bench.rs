@@ -504,13 +504,23 @@ fn overhead(setup: &Setup, rows: &[Row], plain: Option<&Plain>) -> String {
         .collect();
     let _ = writeln!(s);
     if files.is_empty() {
-        let _ = writeln!(
-            s,
-            "overhead not measured: only a benchmark case named as such (`crossdem bench {}`) is \
-             timed against its plain script and deck in benches/plain/; a scene given by its path \
-             may differ from them",
-            setup.name
-        );
+        let name = &setup.name;
+        if plain_for(name).is_some() {
+            let _ = writeln!(
+                s,
+                "overhead not measured: the scene was given by its path, and may differ from the \
+                 case `{name}` whose plain script and deck benches/plain/ holds; name the case \
+                 (`crossdem bench {name}`) to time the generated files against them"
+            );
+        } else {
+            let cases: Vec<String> = PLAIN.iter().map(|p| format!("`{}`", p.case)).collect();
+            let _ = writeln!(
+                s,
+                "overhead not measured: there is no plain user script or deck of `{name}` to \
+                 time the generated files against (benches/plain/ has them for {} only)",
+                cases.join(", ")
+            );
+        }
         return s;
     }
     let _ = writeln!(
@@ -801,5 +811,25 @@ mod tests {
         assert!(!t.contains("range"), "{t}");
         let two = line(&t, "crossdem    2 threads ");
         assert_eq!(two.split_whitespace().count(), 8, "{two}");
+    }
+
+    /// Where no plain script is timed, the table says why: the case has none, or the scene was
+    /// given by its path and may not be the case the plain files are of.
+    #[test]
+    fn an_unmeasured_overhead_says_why() {
+        let rows = vec![row("liggghts", 1, false, 0, Some(1.0))];
+        let drop = setup_for("drop-elastic", Some(10)).unwrap();
+        let t = overhead(&drop, &rows, None);
+        assert!(
+            t.contains("no plain user script or deck of `drop-elastic`")
+                && t.contains("has them for `lattice` only"),
+            "{t}"
+        );
+        let lattice = setup_for("lattice", Some(10)).unwrap();
+        let t = overhead(&lattice, &rows, None);
+        assert!(
+            t.contains("given by its path") && t.contains("(`crossdem bench lattice`)"),
+            "{t}"
+        );
     }
 }

@@ -49,10 +49,15 @@ fn liggghts() -> Option<PathBuf> {
 /// `verify drop-damped` with YADE and LIGGGHTS wrapped so that `corrupt_yade` / `corrupt_liggghts`
 /// (shell commands run after the real engine, in its work directory) damage what they wrote.
 /// They name the files, not the engine's arguments: how an engine is invoked may change (YADE's
-/// script now goes through a launcher) while what it writes where stays.
-fn verify_with(corrupt_yade: &str, corrupt_liggghts: &str) -> Option<(Output, PathBuf)> {
+/// script now goes through a launcher) while what it writes where stays. The folder goes when
+/// the returned `TempDir` does, at the end of the test.
+fn verify_with(
+    corrupt_yade: &str,
+    corrupt_liggghts: &str,
+) -> Option<(Output, PathBuf, tempfile::TempDir)> {
     let (y, l) = (yade()?, liggghts()?);
-    let dir = tempfile::tempdir().unwrap().keep();
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().to_path_buf();
     let py = script(
         &dir,
         "python",
@@ -72,7 +77,7 @@ fn verify_with(corrupt_yade: &str, corrupt_liggghts: &str) -> Option<(Output, Pa
         .env("CROSSDEM_LIGGGHTS", &lg)
         .output()
         .unwrap();
-    Some((o, out))
+    Some((o, out, tmp))
 }
 
 /// No check that involves `engine` may pass, and the JUnit report carries the engine error.
@@ -98,7 +103,7 @@ fn assert_engine_errors(o: &Output, out: &Path, engines: &[&str], needle: &str) 
 #[test]
 fn nan_engine_output_is_an_engine_error_never_a_pass() {
     // The last column of every data row becomes nan, under the engines' own real headers.
-    let Some((o, out)) = verify_with(
+    let Some((o, out, _dir)) = verify_with(
         "sed -i '2,$ s/[^,]*$/nan/' trace.csv",
         "sed -i -E '/^ *[0-9]/ s/[^ ]+ *$/nan/' thermo.txt",
     ) else {
@@ -115,7 +120,7 @@ fn nan_engine_output_is_an_engine_error_never_a_pass() {
 #[test]
 fn a_truncated_yade_trace_is_an_engine_error() {
     // 22 data rows of 80,001 kept: what a YADE killed after a few steps leaves behind.
-    let Some((o, out)) = verify_with(
+    let Some((o, out, _dir)) = verify_with(
         "head -n 23 trace.csv > trace.csv.cut && mv trace.csv.cut trace.csv",
         "true",
     ) else {

@@ -167,6 +167,26 @@ fn same_time(t: f64, expected: f64, dt: f64) -> bool {
 }
 
 /// Checks a trace against what its producer declared and its scene implies.
+/// Every value finite, row by row, so that the earliest bad row is the one named: the part of
+/// [`check`] that needs no scene, which `crossdem compare` holds two bare CSVs to.
+pub fn finite(trace: &Trace) -> Result<(), Defect> {
+    let t = trace.time();
+    for row in 0..trace.len() {
+        for s in &trace.series {
+            let v = s.values[row];
+            if !v.is_finite() {
+                return Err(Defect::NonFinite {
+                    column: s.name.clone(),
+                    row,
+                    t: t.get(row).copied().unwrap_or(f64::NAN),
+                    value: v,
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
 pub fn check(trace: &Trace, e: &Expected) -> Result<(), Defect> {
     let found: Vec<String> = trace
         .series
@@ -181,21 +201,8 @@ pub fn check(trace: &Trace, e: &Expected) -> Result<(), Defect> {
     if found != declared {
         return Err(Defect::Columns { found, declared });
     }
+    finite(trace)?;
     let t = trace.time();
-    // Values first, row by row, so that the earliest bad row is the one named.
-    for row in 0..trace.len() {
-        for s in &trace.series {
-            let v = s.values[row];
-            if !v.is_finite() {
-                return Err(Defect::NonFinite {
-                    column: s.name.clone(),
-                    row,
-                    t: t.get(row).copied().unwrap_or(f64::NAN),
-                    value: v,
-                });
-            }
-        }
-    }
     let p = &e.rows;
     let stride = p.stride.max(1);
     let full = p.full_rows();

@@ -740,8 +740,17 @@ fn cmd_compare(args: CompareArgs) -> Result<ExitCode, Error> {
             )));
         }
     }
-    let ta = crossdem::trace::Trace::read_csv(&a)?;
-    let tb = crossdem::trace::Trace::read_csv(&b)?;
+    // A NaN compares as no difference at all and an infinity as an infinite one: a broken
+    // trace is an error before any verdict, as it is in `verify`.
+    let read = |path: &std::path::PathBuf| -> Result<crossdem::trace::Trace, Error> {
+        let t = crossdem::trace::Trace::read_csv(path)?;
+        crossdem::integrity::finite(&t).map_err(|d| Error::Trace {
+            path: path.clone(),
+            message: d.to_string(),
+        })?;
+        Ok(t)
+    };
+    let (ta, tb) = (read(&a)?, read(&b)?);
     let al = aligned(&ta, &tb, window).map_err(|why| match why {
         Unfit::Time { which, row, t } => Error::Trace {
             path: [&a, &b][which].clone(),
@@ -772,6 +781,25 @@ fn cmd_compare(args: CompareArgs) -> Result<ExitCode, Error> {
     } else {
         columns
     };
+    if names.is_empty() {
+        // Nothing compared would print an empty table and pass.
+        let list = |t: &crossdem::trace::Trace| {
+            let n: Vec<&str> = t.names().into_iter().filter(|n| *n != "t").collect();
+            if n.is_empty() {
+                "none".to_string()
+            } else {
+                n.join(", ")
+            }
+        };
+        return Err(Error::Usage(format!(
+            "{} and {} have no column in common besides t, so there is nothing to compare \
+             (A has {}; B has {})",
+            a.display(),
+            b.display(),
+            list(&ta),
+            list(&tb)
+        )));
+    }
     let bound = Bound {
         abs,
         rel,

@@ -457,6 +457,55 @@ fn compare_reports_per_column_and_exits_1_over_tolerance() {
 /// A trace cut short agrees with the whole one on every row it kept: compared only there, it
 /// passed. Now the missing span is a failed check when bounds are given, a note when not; a
 /// window the traces do not reach, and a time column that does not increase, are errors.
+/// `compare` holds two bare CSVs to what `verify` holds every trace to before a verdict: a NaN
+/// or an infinity is an error naming the file, the column and the row (a NaN compared as no
+/// difference, and printed a table with exit 0 when no bound was given), and two traces with
+/// no column in common are refused rather than passed on an empty table.
+#[test]
+fn compare_refuses_non_finite_values_and_traces_with_nothing_in_common() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = |name: &str, text: &str| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        p.to_str().unwrap().to_string()
+    };
+    let good = file("good.csv", "t [s],x [m]\n0,1\n1,2\n2,3\n");
+    for (name, cell) in [
+        ("nan.csv", "NaN"),
+        ("inf.csv", "inf"),
+        ("minus.csv", "-inf"),
+    ] {
+        let bad = file(name, &format!("t [s],x [m]\n0,1\n1,{cell}\n2,3\n"));
+        for (a, b) in [(&good, &bad), (&bad, &good)] {
+            for bound in [&[][..], &["--rel", "1e-3"][..]] {
+                let mut args = vec!["compare", a.as_str(), b.as_str()];
+                args.extend_from_slice(bound);
+                let o = crossdem(&args);
+                let t = text(&o);
+                assert_eq!(o.status.code(), Some(2), "{t}");
+                assert!(
+                    t.contains(&format!(
+                        "{name}: non-finite value in column x at t = 1 s (row 3)"
+                    )),
+                    "{t}"
+                );
+            }
+        }
+    }
+    let other = file("other.csv", "t [s],y [m]\n0,1\n1,2\n2,3\n");
+    for bound in [&[][..], &["--abs", "1"][..]] {
+        let mut args = vec!["compare", good.as_str(), other.as_str()];
+        args.extend_from_slice(bound);
+        let o = crossdem(&args);
+        let t = text(&o);
+        assert_eq!(o.status.code(), Some(2), "{t}");
+        assert!(
+            t.contains("have no column in common besides t") && t.contains("(A has x; B has y)"),
+            "{t}"
+        );
+    }
+}
+
 #[test]
 fn compare_fails_a_trace_cut_short_instead_of_passing_the_rows_it_kept() {
     let dir = tempfile::tempdir().unwrap();

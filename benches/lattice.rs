@@ -35,7 +35,7 @@
 //! instructions per step normal-only, 7.72 M with the tangential slot, 8.97 M with both, 90 %
 //! of each difference in `law::evaluate`.)
 //!
-//! Per-contact memory: the core's contact record (private to `src/dem/world.rs`) is two `u32`
+//! Per-contact memory: the core's contact record (private to `src/dem/world/`) is two `u32`
 //! body indices, `PairParams`, `History` and an `Option<Box<_>>` for the accurate scheme. The
 //! rolling history is boxed (8 B when absent); the tangential one is an inline `Option`, so a
 //! normal-only contact still carries its bytes: the normal-only row pays no slot work, but some

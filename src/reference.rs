@@ -204,6 +204,21 @@ pub fn live_or_stored(
             provenance: o.provenance,
         }),
         Err(Error::EngineMissing { why, .. }) => {
+            let dir = dir_of(root, &setup.name, engine)?;
+            if !dir.join("trace.csv").exists() {
+                // Say both halves: "cannot open trace.csv" alone reads as a broken reference.
+                return Err(Error::Trace {
+                    path: dir,
+                    message: format!(
+                        "no stored reference here, and {} is not installed to run live \
+                         ({why}); `crossdem refresh-references {} --engines {}` makes one where \
+                         it is",
+                        engine.name(),
+                        setup.name,
+                        engine.name()
+                    ),
+                });
+            }
             let s = load_checked(root, setup, engine)?;
             Ok(Obtained {
                 trace: s.trace,

@@ -108,6 +108,44 @@ fn verify_passes_against_stored_references_without_engines() {
     assert!(!text.contains("FAIL"), "{text}");
 }
 
+/// No engine and no stored reference: the checks that need them are engine errors (exit 2),
+/// and the message says both halves and how to make the reference, not just that a file is
+/// missing.
+#[test]
+fn no_engine_and_no_reference_is_an_error_that_says_how_to_make_one() {
+    let (out, refs) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let (code, text) = crossdem(
+        &[
+            "verify",
+            "drop-damped",
+            "--out",
+            out.path().to_str().unwrap(),
+            "--references",
+            refs.path().to_str().unwrap(),
+        ],
+        &[
+            ("CROSSDEM_YADE_PYTHON", "/nonexistent/python3"),
+            ("CROSSDEM_LIGGGHTS", "/nonexistent/liggghts"),
+        ],
+    );
+    assert_eq!(code, Some(2), "{text}");
+    for e in ["yade", "liggghts"] {
+        let want = format!(
+            "drop-damped/{e}: no stored reference here, and {e} is not installed to run live"
+        );
+        assert!(text.contains(&want), "no `{want}` in {text}");
+        let how = format!("`crossdem refresh-references drop-damped --engines {e}`");
+        assert!(text.contains(&how), "no `{how}` in {text}");
+    }
+    for line in text.lines() {
+        let engine = line.contains("vs yade") || line.contains("vs liggghts");
+        assert!(
+            !(engine && line.ends_with(" pass")),
+            "passed with no side: {line}"
+        );
+    }
+}
+
 /// The list of expected disagreements stays true: an entry whose engines actually agree fails,
 /// one that really disagrees passes.
 #[test]

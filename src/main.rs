@@ -898,6 +898,23 @@ fn cmd_bench(args: BenchArgs) -> Result<ExitCode, Error> {
     let timeout = timeout_arg("--timeout", timeout as f64)?;
     let rows = crossdem::bench::bench(&setup, &engines, timeout, plain, repeat);
     out!("{}", crossdem::bench::table(&setup, &rows, plain));
+    // The table shows what did not run beside what did; the exit code says it too, so that a
+    // script timing an engine that is missing or crashed does not read the run as done.
+    let failed: Vec<&crossdem::bench::Row> = rows.iter().filter(|r| r.failure.is_some()).collect();
+    if let Some(first) = failed.first() {
+        errln!(
+            "crossdem: error: bench {}: {} of {} runs failed; the table times the others (the \
+             first: {} on {} {}: {})",
+            setup.name,
+            failed.len(),
+            rows.len(),
+            first.engine,
+            first.workers,
+            crossdem::bench::unit(&first.engine, first.workers),
+            first.failure.as_deref().unwrap_or_default()
+        );
+        return Ok(ExitCode::from(2));
+    }
     Ok(ExitCode::SUCCESS)
 }
 

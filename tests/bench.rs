@@ -225,6 +225,39 @@ fn bench_times_the_plain_scripts_beside_the_generated_ones() {
     }
 }
 
+/// A run that failed (here an engine that is not there) is a row that says so, the others are
+/// still timed, and the exit code is 2: a script timing an engine does not read the run as done.
+#[test]
+fn a_failed_run_is_shown_and_exits_2() {
+    let out = Command::new(env!("CARGO_BIN_EXE_crossdem"))
+        .args([
+            "bench",
+            "drop-elastic",
+            "--steps",
+            "20",
+            "--engines",
+            "crossdem,yade",
+        ])
+        .env("CROSSDEM_YADE_PYTHON", "/nonexistent/python3")
+        .output()
+        .unwrap();
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr),
+    );
+    assert_eq!(out.status.code(), Some(2), "{stdout}{stderr}");
+    assert!(stdout.contains("crossdem    1 thread  "), "{stdout}");
+    assert!(
+        stdout.contains("yade        1 thread  failed: yade not found"),
+        "{stdout}"
+    );
+    assert!(
+        stderr.contains("bench drop-elastic: 2 of 4 runs failed; the table times the others")
+            && stderr.contains("(the first: yade on 1 thread: yade not found"),
+        "{stderr}"
+    );
+}
+
 /// `--repeat N` runs N rounds and says so; each row gets its wall times' range. Out of range,
 /// it is a usage error naming the flag and what it allows.
 #[test]

@@ -166,7 +166,6 @@ fn same_time(t: f64, expected: f64, dt: f64) -> bool {
     (t - expected).abs() <= (1e-6 * dt).max(8.0 * f64::EPSILON * expected.abs())
 }
 
-/// Checks a trace against what its producer declared and its scene implies.
 /// Every value finite, row by row, so that the earliest bad row is the one named: the part of
 /// [`check`] that needs no scene, which `crossdem compare` holds two bare CSVs to.
 pub fn finite(trace: &Trace) -> Result<(), Defect> {
@@ -187,6 +186,7 @@ pub fn finite(trace: &Trace) -> Result<(), Defect> {
     Ok(())
 }
 
+/// Checks a trace against what its producer declared and its scene implies.
 pub fn check(trace: &Trace, e: &Expected) -> Result<(), Defect> {
     let found: Vec<String> = trace
         .series
